@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 
 import closeranks as cr
-from closeranks.constructions import lattice_formation
+from closeranks.demo import SIMULATION_CASES, run_case
 from closeranks.viz import figure, save_figure, save_shape_error
 
 
@@ -31,18 +31,17 @@ def repair_picture(path: Path) -> cr.Repair:
 
 
 def shape_error_picture(path: Path) -> tuple[float, float]:
-    """Distance-based formation control under a persistent random disturbance: the hub
-    is lost at t = 5 and another vehicle at t = 20, with and without closing ranks."""
-    f = lattice_formation(19, seed=0)
-    g = f.copy()
-    losses = {}
-    for rank, t in ((0, 5.0), (3, 20.0)):  # as in the demo report
-        v = sorted(g.vehicles, key=lambda u: (-g.degree(u), str(u)))[rank]
-        losses[v] = t
-        g.lose(v)
-    runs = [cr.simulate(f, losses, repair=r, duration=60, disturbance=0.01, seed=0) for r in (True, False)]
+    """Distance-based formation control under a persistent random disturbance: the
+    demo's 2D case (the default generator's 30 vehicles, the two of highest degree lost
+    at t = 5 and t = 20), with and without closing ranks."""
+    case = SIMULATION_CASES[0]
+    _, _, runs = run_case(case)
     save_shape_error(
-        runs, path, side_by_side=False, size=(7.5, 4.0), title="Formation control after vehicle loss (19 vehicles, 2D)"
+        runs,
+        path,
+        side_by_side=False,
+        size=(7.5, 4.0),
+        title=f"Formation control after vehicle loss ({case.vehicles} vehicles, {case.dim}D)",
     )
     return runs[0].final_shape_error, runs[1].final_shape_error
 

@@ -10,28 +10,53 @@ Its HTML is in the template files of ``closeranks/demo/templates`` (package data
 from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
 from functools import cache
 from html import escape
 from pathlib import Path
 from string import Template
 from typing import Any
 
-from ..constructions import lattice_formation
+import numpy as np
+
+from ..constructions import henneberg
 from ..io.atomic import write_text
 from ..model import Formation
-from ..simulation import simulate
+from ..simulation import SimulationResult, simulate
 from ..viz import save_animation, save_plot, save_shape_error
 from .operations import Section
 
-__all__ = ["write_demo_report", "demo_simulation", "SIMULATION_CASES"]
+__all__ = ["write_demo_report", "demo_simulation", "run_case", "SimulationCase", "SIMULATION_CASES"]
 
-#: The simulations of the report: (dim, vehicles of the lattice formation, losses as
-#: (rank by degree, time), duration, disturbance (link length 1), GIF, seed). How much
-#: larger the error without repair ends depends on the seed (about 1.5x to 60x over the
-#: first few), through how well conditioned the repaired formation is.
+
+@dataclass(frozen=True)
+class SimulationCase:
+    """One simulation of the report, run with and without closing ranks.
+
+    The formation is ``henneberg(vehicles, dim, seed=seed)``, the library's default
+    generator; each loss is (rank among the surviving vehicles by degree, time), so
+    ``(0, t)`` loses the vehicle of highest degree at that point; ``disturbance`` is
+    the standard deviation of each vehicle's constant disturbance velocity as a fraction
+    of the median link length.
+    """
+
+    dim: int
+    vehicles: int
+    losses: tuple[tuple[int, float], ...]
+    duration: float = 60.0
+    disturbance: float = 0.01
+    gif: bool = False
+    seed: int = 0
+    strategy: str = "stiffest"
+
+
+#: The simulations of the report: the two vehicles of highest degree lost one after
+#: the other. How much larger the error without repair ends depends on the seed
+#: (measured over seeds 0-7 in the guide, "The demo"), through how well conditioned the
+#: repaired formation is; "stiffest" repairs keep it better conditioned than "shortest".
 SIMULATION_CASES = (
-    (2, 19, ((0, 5.0), (3, 20.0)), 60.0, 0.01, True, 0),
-    (3, 13, ((0, 5.0),), 40.0, 0.01, False, 1),
+    SimulationCase(2, 30, ((0, 5.0), (0, 20.0)), gif=True),
+    SimulationCase(3, 30, ((0, 5.0), (0, 20.0))),
 )
 
 
@@ -56,37 +81,55 @@ def _links_text(links: Sequence[Sequence[Hashable]]) -> str:
     return ", ".join(f"{escape(str(a))}&ndash;{escape(str(b))}" for a, b in links) or "none"
 
 
-def demo_simulation(
-    out: Path,
-    dim: int,
-    n: int,
-    losses: Sequence[tuple[int, float]],
-    duration: float,
-    disturbance: float,
-    gif: bool,
-    seed: int = 0,
-) -> dict[str, Any]:
-    """Run one report simulation (with and without repair) and write its pictures.
+def run_case(case: SimulationCase) -> tuple[Formation, dict[Hashable, float], list[SimulationResult]]:
+    """The formation, the loss schedule and the two runs (with closing ranks, without
+    repair) of one simulation case.
 
-    The formation is :func:`closeranks.constructions.lattice_formation` (well conditioned);
-    each loss is given as (rank among the surviving vehicles by degree, time), so
-    ``(0, t)`` loses the vehicle of highest degree at that point.
+    Examples
+    --------
+    >>> from closeranks.demo import SimulationCase, run_case
+    >>> f, schedule, (fixed, broken) = run_case(SimulationCase(2, 12, ((0, 1.0),), duration=4.0))
+    >>> len(schedule), fixed.final_shape_error < broken.final_shape_error
+    (1, True)
     """
-    f = lattice_formation(n, dim, seed=seed)
+    f = henneberg(case.vehicles, case.dim, seed=case.seed)
+    f.name = f"henneberg-{case.dim}d-{case.vehicles}"
     g = f.copy()
     schedule: dict[Hashable, float] = {}
-    for rank, t in losses:
+    for rank, t in case.losses:
         v = sorted(g.vehicles, key=lambda u: (-g.degree(u), str(u)))[rank]
         schedule[v] = t
         g.lose(v)
     runs = [
-        simulate(f, schedule, repair=r, duration=duration, disturbance=disturbance, seed=seed) for r in (True, False)
+        simulate(
+            f,
+            schedule,
+            repair=r,
+            duration=case.duration,
+            disturbance=disturbance_of(f, case),
+            seed=case.seed,
+            strategy=case.strategy,
+        )
+        for r in (True, False)
     ]
+    return f, schedule, runs
+
+
+def disturbance_of(f: Formation, case: SimulationCase) -> float:
+    """The case's disturbance in position units: its fraction of the median link length."""
+    _, pos, links = f.to_arrays()
+    return case.disturbance * float(np.median(np.linalg.norm(pos[links[:, 0]] - pos[links[:, 1]], axis=1)))
+
+
+def demo_simulation(out: Path, case: SimulationCase) -> dict[str, Any]:
+    """Run one report simulation (with and without repair) and write its pictures."""
+    f, schedule, runs = run_case(case)
+    dim, n = case.dim, case.vehicles
     stem = f"sim-{dim}d"
     images = {"shape_error": f"images/{stem}-shape-error.png", "formation": f"images/{stem}-formation.png"}
     save_plot(f, out / images["formation"], size=(4.5, 4.5), highlight=list(schedule), title=f.name)
     save_shape_error(runs, out / images["shape_error"], title=f"{dim}D, {n} vehicles")
-    if gif:
+    if case.gif:
         images["animation"] = f"images/{stem}.gif"
         save_animation(runs, out / images["animation"], frames=48, fps=10)
     a, b = runs[0].final_shape_error, runs[1].final_shape_error
@@ -95,6 +138,10 @@ def demo_simulation(
         "dim": dim,
         "formation": f"{stem}-formation.json",
         "vehicles": n,
+        "seed": case.seed,
+        "strategy": case.strategy,
+        "disturbance": disturbance_of(f, case),
+        "disturbance_fraction": case.disturbance,
         "relative_margin": float(f.rigidity_margin().relative_margin),
         "losses": [{"vehicle": v, "time": t} for v, t in schedule.items()],
         "with_repair": runs[0].summary(),
@@ -107,7 +154,7 @@ def demo_simulation(
 def write_demo_report(
     out: Path,
     summary: dict[str, Any],
-    simulations: Sequence[tuple[Any, ...]] = SIMULATION_CASES,
+    simulations: Sequence[SimulationCase] = SIMULATION_CASES,
     operations: Sequence[Section] = (),
 ) -> dict[str, Any]:
     """Write the pictures, the simulations and ``index.html`` for a demo summary (the
@@ -121,7 +168,7 @@ def write_demo_report(
     summary : dict
         ``{"all_passed": bool, "cases": [{"dim": d, "losses": [...]}, ...]}``.
     simulations : sequence
-        Rows like :data:`SIMULATION_CASES` (the default).
+        The simulations (default :data:`SIMULATION_CASES`).
     operations : sequence of Section
         Sections of the other operations (:func:`closeranks.demo.operations.operation_sections`),
         shown after the losses under "Every operation of a formation's life".
@@ -151,16 +198,15 @@ def write_demo_report(
     (out / "images").mkdir(parents=True, exist_ok=True)
     images: list[str] = []
     cases = [_case_fields(out, case, images) for case in summary["cases"] if case["losses"]]
-    margins = {fields["dim"]: margin for fields, margin in cases}
     sims, text, parts = [], [], {}
-    for dim, n, losses, duration, disturbance, gif, seed in simulations:
-        sim = demo_simulation(out, dim, n, losses, duration, disturbance, gif, seed)
+    for case in simulations:
+        sim = demo_simulation(out, case)
         sims.append(sim)
         images += list(sim["images"].values())
         text.append(_simulation_line(sim))
-        parts[dim] = _simulation_section(sim, disturbance, margins.get(dim))
+        parts[case.dim] = _simulation_section(sim)
     # each dimension's simulation goes at the end of its section; any other at the end
-    body = [_fill("case.html", **fields, simulation=parts.pop(fields["dim"], "")) for fields, _ in cases]
+    body = [_fill("case.html", **fields, simulation=parts.pop(fields["dim"], "")) for fields in cases]
     images += [src for sec in operations for src, _ in sec.pictures]
     if operations:
         body.append('<h2 id="operations">Every operation of a formation\'s life</h2>')
@@ -180,9 +226,8 @@ def write_demo_report(
     return {"html": "index.html", "images": images, "simulations": sims, "text": text}
 
 
-def _case_fields(out: Path, case: dict[str, Any], images: list[str]) -> tuple[dict[str, Any], float]:
-    """Pictures and template fields of one dimension's section, and the relative
-    rigidity margin of its built formation."""
+def _case_fields(out: Path, case: dict[str, Any], images: list[str]) -> dict[str, Any]:
+    """Pictures and template fields of one dimension's section."""
     dim = case["dim"]
     losses = case["losses"]
     built = Formation.from_dict(losses[0]["before"])
@@ -198,7 +243,7 @@ def _case_fields(out: Path, case: dict[str, Any], images: list[str]) -> tuple[di
         "state": "isostatic" if built.is_isostatic() else "not isostatic",
         "losses": "\n".join(sections),
     }
-    return fields, float(built.rigidity_margin().relative_margin)
+    return fields
 
 
 def _loss_section(out: Path, dim: int, i: int, loss: dict[str, Any], images: list[str]) -> str:
@@ -266,17 +311,18 @@ def _simulation_line(sim: dict[str, Any]) -> str:
     )
 
 
-def _simulation_section(sim: dict[str, Any], disturbance: float, margin: float | None) -> str:
-    """The HTML of one simulation; ``margin`` of the random formation of the same
-    dimension, when the report shows one, explains why a lattice is simulated."""
+def _simulation_section(sim: dict[str, Any]) -> str:
+    """The HTML of one simulation."""
     lost = escape(", ".join(f"{x['vehicle']} at t={x['time']:g}" for x in sim["losses"]))
     animation = _fill("animation.html", src=sim["images"]["animation"]) if "animation" in sim["images"] else ""
-    note = _fill("margin-note.html", margin=f"{margin:.2g}") if margin is not None else ""
     w, wo = sim["with_repair"], sim["without_repair"]
     return _fill(
         "simulation.html",
         dim=sim["dim"],
-        disturbance=f"{disturbance:g}",
+        disturbance=f"{sim['disturbance']:.2g}",
+        fraction=f"{sim['disturbance_fraction']:.0%}",
+        seed=sim["seed"],
+        strategy=sim["strategy"],
         lost=lost,
         formation=sim["images"]["formation"],
         vehicles=sim["vehicles"],
@@ -288,5 +334,4 @@ def _simulation_section(sim: dict[str, Any], disturbance: float, margin: float |
         final_without=f"{wo['final_shape_error']:.3g}",
         max_without=f"{wo['max_shape_error']:.3g}",
         ratio=f"{sim['ratio']:.1f}",
-        note=note,
     )
