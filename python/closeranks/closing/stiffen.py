@@ -146,6 +146,44 @@ def _smallest_after(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
     return lo
 
 
+def _upper_bound(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """An upper bound of :func:`_smallest_after` for each row of ``W``, cheap: the smallest
+    eigenvalue of the matrix compressed to its first two coordinates (Cauchy interlacing)."""
+    a = lam[0] + W[:, 0] ** 2
+    if lam.size == 1:
+        return a
+    c = lam[1] + W[:, 1] ** 2
+    b = W[:, 0] * W[:, 1]
+    return 0.5 * (a + c) - np.sqrt((0.5 * (a - c)) ** 2 + b**2)
+
+
+# Exact scores are computed for candidates in chunks of this many, best bound first.
+_CHUNK = 512
+
+
+def _best_candidate(lam: np.ndarray, W: np.ndarray, used: np.ndarray) -> tuple[int, float]:
+    """The candidate (row of ``W``) with the largest predicted smallest eigenvalue, the
+    first in cost order among near ties, and that value; ``(-1, -inf)`` if none is left.
+    Exact scores only where the bound of :func:`_upper_bound` can still reach the best:
+    in a large formation that is a few chunks out of ~10^5 candidates."""
+    ub = _upper_bound(lam, W)
+    ub[used] = -np.inf
+    order = np.argsort(-ub, kind="stable")
+    scores = np.full(W.shape[0], -np.inf)
+    best, threshold, start = -np.inf, -np.inf, 0
+    # Evaluate while a candidate's bound could beat the best, or tie with it.
+    while start < order.size and np.isfinite(ub[order[start]]) and ub[order[start]] >= threshold:
+        idx = order[start : start + _CHUNK]
+        scores[idx] = _smallest_after(lam, W[idx])
+        start += _CHUNK
+        best = float(scores.max())
+        threshold = best - _TIE * (best - lam[0])
+    if not np.isfinite(best):
+        return -1, best
+    # Near ties: the first in cost order (candidates are sorted by length).
+    return int(np.flatnonzero(scores >= threshold)[0]), best
+
+
 def _pick(
     pos: np.ndarray, cand: np.ndarray, sig: np.ndarray, V: np.ndarray, goal2: float, budget: int | None
 ) -> list[int]:
@@ -166,13 +204,9 @@ def _pick(
         lam, Q = np.linalg.eigh(M)
         if lam[0] >= ceiling:
             break
-        score = _smallest_after(lam, G @ Q)
-        score[used] = -np.inf
-        best = float(score.max())
-        if not best > lam[0] * (1 + 1e-9):
+        j, best = _best_candidate(lam, G @ Q, used)
+        if j < 0 or not best > lam[0] * (1 + 1e-9):
             break
-        # Near ties: the first in cost order (candidates are sorted by length).
-        j = int(np.flatnonzero(score >= best - _TIE * (best - lam[0]))[0])
         chosen.append(j)
         used[j] = True
         M = M + np.outer(G[j], G[j])
@@ -200,27 +234,37 @@ class _Growth:
 
 
 def _grow(pos: np.ndarray, g: _Growth, cand: np.ndarray, goal: float, max_links: int | None, reach: float) -> None:
-    """Rounds of picks on the softest modes, each verified by recomputing the margin,
-    until ``goal``, the budget, or the candidates run out (``g`` updated in place)."""
+    """Rounds of picks on the softest modes until ``goal``, the budget, or the candidates
+    run out (``g`` updated in place). The softest modes after a round (which the next
+    round needs anyway) estimate the margin; the margin is recomputed
+    (:func:`~closeranks.rigidity.margin.rigidity_margin`) before it is trusted: when the
+    estimate reaches the goal, and at the end."""
     n, d = pos.shape
     first = g.links.shape[0]
     per_round = _PER_ROUND_SMALL if n * d <= _SMALL_COLUMNS else _PER_ROUND_LARGE
+    modes = None
+    exact = True
     while g.relative_margin < goal:
         budget = per_round if max_links is None else min(per_round, max_links - (g.links.shape[0] - first))
         if budget <= 0:
             g.notes.append(f"stopped at max_links={max_links}")
-            return
+            break
         if cand.shape[0] == 0:
             g.notes.append(f"no candidate link left within max_range={reach:.4g}")
-            return
-        sig, V, smax = softest_modes(pos, g.links, _MODES)
+            break
+        sig, V, smax = modes if modes is not None else softest_modes(pos, g.links, _MODES)
         picks = _pick(pos, cand, sig, V, (goal * smax) ** 2, budget)
         if not picks:
             g.notes.append("no candidate link raises the softest modes")
-            return
+            break
         g.links = np.vstack([g.links, cand[picks]])
         cand = np.delete(cand, picks, axis=0)
         g.rounds += 1
+        modes = softest_modes(pos, g.links, _MODES)
+        g.relative_margin, exact = float(modes[0][0] / modes[2]), False
+        if g.relative_margin >= goal:
+            g.relative_margin, exact = rigidity_margin(pos, g.links).relative_margin, True
+    if not exact:
         g.relative_margin = rigidity_margin(pos, g.links).relative_margin
 
 

@@ -63,8 +63,9 @@ import numpy as np
 from .._deps import lazy
 from ..errors import FormationError
 from ..model import registry
-from .matrix import EPS, as_pairs, as_positions, orthonormal, rigidity_matrix, trivial_basis, trivial_motions
-from .spectrum import COMPLETE, STOPPED, ritz, smallest_singular
+from .matrix import EPS, as_pairs, as_positions, rigidity_matrix, trivial_basis, trivial_motions
+from .pinned import inverse_iteration, pinned_operator
+from .spectrum import COMPLETE, STOPPED, smallest_singular
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -257,22 +258,29 @@ def _count_stresses(R: sp.csr_array, smax: float, tl: float) -> tuple[int, bool]
     return m - nulls_l, status_l == COMPLETE
 
 
-# Block of the pinned inverse iteration: the values wanted plus oversampling.
-_PINNED_WANT, _PINNED_EXTRA = 2, 4
+# Block of the pinned inverse iteration: the smallest value and oversampling (the margin
+# needs only the smallest; measured, a block of 4 settles it in 3-6 steps, like 6 did).
+_PINNED_WANT, _PINNED_EXTRA = 1, 3
 _PINNED_STEPS = 60
 _PINNED_RTOL = 1e-10
+# Above this many columns a flex found by the pinned path is not counted by the shifted
+# path (minutes at 2 10^5 columns): the rank is then an upper bound (rank_exact False).
+_COUNT_FLEXES_UP_TO = 50_000
 
 
-def _pinned_smallest(R: sp.csr_array, T: np.ndarray) -> tuple[np.ndarray, bool] | None:
+def _pinned_smallest(
+    R: sp.csr_array, T: np.ndarray, pc: np.ndarray, e: np.ndarray, floor: float
+) -> tuple[np.ndarray, bool] | None:
     """Smallest singular values of a square-pinnable (isostatic) ``R`` on the complement
     of ``span(T)``, by inverse iteration with ``(R^T R)^+`` applied through one LU of the
-    square pinned matrix (module notes). Returns (ascending Ritz values, converged), or
-    None when the pinned matrix is numerically singular (not infinitesimally rigid)."""
-    apply = _pinned_operator(R, T)
+    square pinned matrix (:mod:`closeranks.rigidity.pinned`), stopping early at a value
+    ``<= floor`` (a flex). Returns (ascending Ritz values, converged), or None when the
+    pinned matrix is exactly singular."""
+    apply = pinned_operator(R, T, pc, e)
     if apply is None:
         return None
-    sig, _, converged = _inverse_iteration(
-        R, T, apply, _PINNED_WANT, _PINNED_WANT + _PINNED_EXTRA, _PINNED_RTOL, _PINNED_STEPS
+    sig, _, converged = inverse_iteration(
+        R, T, apply, _PINNED_WANT, _PINNED_WANT + _PINNED_EXTRA, _PINNED_RTOL, _PINNED_STEPS, floor
     )
     if not np.all(np.isfinite(sig)):
         return None
@@ -315,7 +323,7 @@ def softest_modes(positions: npt.ArrayLike, links: npt.ArrayLike, k: int = 6) ->
         return full[order], Q @ Vt[order].T, smax
     smax = _sigma_max(R)
     Rn = (R / smax).tocsr() if smax > 0 else R
-    apply = _pinned_operator(Rn, T) if m == free else None
+    apply = pinned_operator(Rn, T, pc, e) if m == free else None
     if apply is None:
         c = 1e-12
         lu = spla.splu(
@@ -329,54 +337,12 @@ def softest_modes(positions: npt.ArrayLike, links: npt.ArrayLike, k: int = 6) ->
             Z = lu.solve(np.ascontiguousarray(Y - T @ (T.T @ Y)))
             return Z - T @ (T.T @ Z)
 
-    sig, X, _ = _inverse_iteration(Rn, T, apply, k, k + 4, 1e-6, 40)
+    sig, X, _ = inverse_iteration(Rn, T, apply, k, k + 4, 1e-6, 40)
     return sig[:k] * smax, X[:, :k], smax
 
 
-def _pinned_operator(R: sp.csr_array, T: np.ndarray):
-    """``y -> (R^T R)^+ y`` on the complement of ``span(T)`` through one LU of the square
-    pinned matrix of an isostatic ``R`` (module notes); None if it is singular."""
-    m, N = R.shape
-    t = T.shape[1]
-    piv = linalg.qr(T.T, pivoting=True, mode="r", check_finite=False)[1][:t]
-    pins = sp.csr_array((np.ones(t), (np.arange(t), piv)), shape=(t, N))
-    try:
-        lu = spla.splu(sp.vstack([R, pins], format="csc"), permc_spec="COLAMD")
-    except RuntimeError:  # an exactly singular pivot
-        return None
-
-    def apply(Y: np.ndarray) -> np.ndarray:
-        W = lu.solve(np.ascontiguousarray(Y - T @ (T.T @ Y)), trans="T")[:m]
-        Z = lu.solve(np.vstack([W, np.zeros((N - m, Y.shape[1]))]))
-        return Z - T @ (T.T @ Z)
-
-    return apply
-
-
-def _inverse_iteration(R, T, apply, want, block, rtol, steps):
-    """Block inverse iteration with ``apply ~ (R^T R)^+``, Rayleigh-Ritz on ``R``:
-    (ascending Ritz values, their vectors, converged)."""
-    N = R.shape[1]
-    rng = np.random.default_rng(20021210)  # fixed start: reproducible answers
-    X = rng.standard_normal((N, min(block, N - T.shape[1])))
-    X = orthonormal(X - T @ (T.T @ X))
-    prev = None
-    sig = np.zeros(0)
-    for _ in range(steps):
-        X = apply(X)
-        X = orthonormal(X - T @ (T.T @ X))
-        sig, X = ritz(R, X)
-        if not np.all(np.isfinite(sig)):
-            return sig, X, False
-        k = min(want, sig.size)
-        if prev is not None and np.all(np.abs(sig[:k] - prev) <= rtol * sig[:k]):
-            return sig, X, True
-        prev = sig[:k]
-    return sig, X, False
-
-
 def _sparse_numbers(
-    R: sp.csr_array, pc: np.ndarray, expected: int, t: int, tol: float | None, need_rank: bool
+    R: sp.csr_array, pc: np.ndarray, e: np.ndarray, expected: int, t: int, tol: float | None, need_rank: bool
 ) -> _Numbers | None:
     """The sparse path; None when ``need_rank`` is False and a flex was found."""
     m, N = R.shape
@@ -386,7 +352,7 @@ def _sparse_numbers(
     gap = t - T.shape[1]  # > 0 only for degenerate positions (rotations act trivially)
     free = N - T.shape[1]
     if smax > 0.0 and gap == 0 and m == free and free > 0:
-        found = _pinned_smallest((R / smax).tocsr(), T)
+        found = _pinned_smallest((R / smax).tocsr(), T, pc, e, tl / smax)
         if found is not None:
             sig, converged = found
             margin = float(sig[0]) * smax
@@ -394,6 +360,11 @@ def _sparse_numbers(
             # tolerance unless the iteration settled.
             if margin > (tl if converged else 1e3 * tl):
                 return _Numbers(margin, expected, smax, tl, True)
+            if margin <= tl and not need_rank:
+                return None  # a flex, certain
+            if margin <= tl and N > _COUNT_FLEXES_UP_TO:
+                # Every value <= tl found is a flex: the rank is at most free - flexes.
+                return _Numbers(0.0, free - int(np.count_nonzero(sig * smax <= tl)), smax, tl, False)
     sig = np.zeros(0)
     rank, exact = -1, True
     if smax == 0.0:
@@ -445,7 +416,7 @@ def _margin_impl(
     pc = p - p.mean(axis=0) if n else p
     R = rigidity_matrix(pc, e)
     dense = method == "dense" or (method == "auto" and N <= _DENSE_COLUMNS)
-    found = _dense_numbers(R, expected, tol) if dense else _sparse_numbers(R, pc, expected, t, tol, need_rank)
+    found = _dense_numbers(R, expected, tol) if dense else _sparse_numbers(R, pc, e, expected, t, tol, need_rank)
     if found is None:
         return None
     margin, smax = found.margin, found.smax

@@ -1,0 +1,232 @@
+"""The pseudo-inverse of the normal matrix of an isostatic framework through one sparse LU
+of its square pinned matrix, and block inverse iteration with it: the fast path of
+:mod:`closeranks.rigidity.margin`.
+
+An isostatic framework (``m = d n - d(d+1)/2`` links) has a square pinned matrix
+``M = [R; E]`` (``E`` pins ``d(d+1)/2`` coordinates, chosen by pivoted QR of the trivial
+basis ``T``), invertible exactly when the framework is infinitesimally rigid; for ``y``
+orthogonal to the trivial motions ``P M^-1 [(M^-T P y)_{1..m}; 0] = (R^T R)^+ y`` (``P``
+projects the trivial motions out). Its condition number is about ``1 / relative_margin``,
+not the square of it, so inverse iteration with it resolves singular values down to about
+``1e-13 sigma_max``.
+
+Ordering
+--------
+What the LU costs is its fill. In 2D, SuperLU's COLAMD column ordering with partial
+pivoting is the best measured (default formation, ``n = 10^4``: 2.8e5 non-zeros in
+``L + U``; a geometric nested dissection 4.2e5). In 3D it fills badly (9.0e6, 15 s), and
+the positions give a better order: the rows are matched to the columns (a maximum
+bipartite matching, so that the diagonal is structurally non-zero), the vehicles are
+ordered by nested dissection along coordinate medians (each separator, the smaller
+boundary of the two halves, after both halves), and SuperLU keeps that order, preferring
+the diagonal pivot unless it is 100 times smaller than the column's largest
+(``diag_pivot_thresh=0.01``): 5.9e6 non-zeros, 5 s. The inverse iteration checks its own
+result (Rayleigh-Ritz on ``R``), so a less strict pivoting costs at most iterations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .._deps import lazy
+from .matrix import orthonormal
+from .spectrum import ritz
+
+if TYPE_CHECKING:
+    import scipy.linalg as linalg
+    import scipy.sparse as sp
+    import scipy.sparse.csgraph as csgraph
+    import scipy.sparse.linalg as spla
+else:
+    linalg = lazy("scipy.linalg")
+    sp = lazy("scipy.sparse")
+    csgraph = lazy("scipy.sparse.csgraph")
+    spla = lazy("scipy.sparse.linalg")
+
+__all__ = ["Operator", "inverse_iteration", "nested_dissection", "pinned_operator"]
+
+#: ``Y -> (R^T R)^+ Y`` for a block ``Y`` of column vectors.
+Operator = Callable[[np.ndarray], np.ndarray]
+
+# Parts of at most this many vehicles are not split further.
+_LEAF = 32
+# Diagonal pivots kept down to this fraction of the column's largest (3D ordering).
+_DIAG_PIVOT = 0.01
+
+
+def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
+    """An elimination order of the vehicles by geometric nested dissection.
+
+    Each part is split at the median of its widest coordinate; the smaller of the two
+    boundaries (vehicles of one half linked to the other) is the separator, ordered after
+    both halves, which are ordered the same way down to parts of 32 vehicles.
+
+    Examples
+    --------
+    >>> pos = np.array([[x, 0.0] for x in range(80)])
+    >>> order = nested_dissection(pos, np.array([[i, i + 1] for i in range(79)]))
+    >>> sorted(order.tolist()) == list(range(80)), int(order[-1]) in (39, 40)
+    (True, True)
+    """
+    n = positions.shape[0]
+    ends = np.concatenate([links[:, 0], links[:, 1]])
+    adj = sp.csr_array((np.ones(ends.size), (ends, np.concatenate([links[:, 1], links[:, 0]]))), shape=(n, n))
+    indptr, indices = adj.indptr, adj.indices
+    side = np.zeros(n, np.int64)  # a fresh label per split marks "the other half"
+    label = 0
+
+    def boundary(part: np.ndarray) -> np.ndarray:
+        count = indptr[part + 1] - indptr[part]
+        owner = np.repeat(np.arange(part.size), count)
+        offset = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+        hit = side[indices[np.repeat(indptr[part], count) + offset]] == label
+        return np.bincount(owner[hit], minlength=part.size) > 0
+
+    order: list[np.ndarray] = []
+    stack = [np.arange(n)]
+    # Iterative, emitting in reverse (separator, second half, first half), reversed at the end.
+    while stack:
+        part = stack.pop()
+        if part.size <= _LEAF:
+            order.append(part)
+            continue
+        p = positions[part]
+        axis = int(np.argmax(p.max(axis=0) - p.min(axis=0)))
+        half = part.size // 2
+        split = np.argpartition(p[:, axis], half)
+        low, high = part[split[:half]], part[split[half:]]
+        label += 1
+        side[high] = label
+        b_low = boundary(low)
+        label += 1
+        side[low] = label
+        b_high = boundary(high)
+        if np.count_nonzero(b_low) <= np.count_nonzero(b_high):
+            sep, low = low[b_low], low[~b_low]
+        else:
+            sep, high = high[b_high], high[~b_high]
+        order.append(sep)
+        stack.extend([low, high])
+    return np.concatenate(order[::-1]) if order else np.zeros(0, np.int64)
+
+
+class _PinnedLU:
+    """LU of ``M[rows][:, cols]``; solves with ``M`` or ``M^T``."""
+
+    def __init__(self, M: sp.csr_array, rows: np.ndarray, cols: np.ndarray, **options: object) -> None:
+        self.lu = spla.splu(M[rows][:, cols].tocsc(), **options)
+        self.rows, self.cols = rows, cols
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.empty_like(b)
+        x[self.cols] = self.lu.solve(np.ascontiguousarray(b[self.rows]))
+        return x
+
+    def solve_transposed(self, c: np.ndarray) -> np.ndarray:
+        y = np.empty_like(c)
+        y[self.rows] = self.lu.solve(np.ascontiguousarray(c[self.cols]), trans="T")
+        return y
+
+
+def _factor(M: sp.csr_array, positions: np.ndarray, links: np.ndarray) -> _PinnedLU:
+    """The LU of the square pinned matrix in the order of the module notes (may raise
+    RuntimeError on an exactly singular pivot)."""
+    N, d = M.shape[0], positions.shape[1]
+    identity = np.arange(N)
+    if d < 3:
+        return _PinnedLU(M, identity, identity, permc_spec="COLAMD")
+    matched = csgraph.maximum_bipartite_matching(M, perm_type="row")
+    if np.any(matched < 0):
+        raise RuntimeError("structurally singular")
+    cols = (d * nested_dissection(positions, links)[:, None] + np.arange(d)).ravel()
+    return _PinnedLU(
+        M,
+        matched[cols],
+        cols,
+        permc_spec="NATURAL",
+        diag_pivot_thresh=_DIAG_PIVOT,
+        options={"SymmetricMode": True},
+    )
+
+
+def pinned_operator(R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links: np.ndarray) -> Operator | None:
+    """``Y -> (R^T R)^+ Y`` on the complement of ``span(T)`` through one LU of the square
+    pinned matrix of an isostatic ``R`` (module notes); None if it is singular.
+
+    ``R`` is the rigidity matrix of ``links`` at the centred ``positions`` (any scale),
+    ``T`` the orthonormal trivial basis.
+
+    Examples
+    --------
+    >>> from closeranks.rigidity.matrix import rigidity_matrix, trivial_basis
+    >>> pos = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.8]]) - [0.5, 0.8 / 3]
+    >>> links = np.array([[0, 1], [1, 2], [0, 2]])
+    >>> R, T = rigidity_matrix(pos, links), trivial_basis(pos)
+    >>> y = np.linalg.qr(np.hstack([T, np.ones((6, 1))]))[0][:, 3:]  # off the trivial motions
+    >>> bool(np.allclose(pinned_operator(R, T, pos, links)(y), np.linalg.pinv((R.T @ R).toarray()) @ y))
+    True
+    """
+    m, N = R.shape
+    t = T.shape[1]
+    piv = linalg.qr(T.T, pivoting=True, mode="r", check_finite=False)[1][:t]
+    pins = sp.csr_array((np.ones(t), (np.arange(t), piv)), shape=(t, N))
+    try:
+        lu = _factor(sp.vstack([R, pins], format="csr"), positions, links)
+    except RuntimeError:  # an exactly singular pivot
+        return None
+
+    def apply(Y: np.ndarray) -> np.ndarray:
+        W = lu.solve_transposed(Y - T @ (T.T @ Y))[:m]
+        Z = lu.solve(np.vstack([W, np.zeros((N - m, Y.shape[1]))]))
+        return Z - T @ (T.T @ Z)
+
+    return apply
+
+
+def inverse_iteration(
+    R: sp.csr_array,
+    T: np.ndarray,
+    apply: Operator,
+    want: int,
+    block: int,
+    rtol: float,
+    steps: int,
+    floor: float = -1.0,
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Block inverse iteration with ``apply ~ (R^T R)^+``, Rayleigh-Ritz on ``R``:
+    (ascending Ritz values, their vectors, converged). It stops when the ``want``
+    smallest values settle to ``rtol``, or as soon as the smallest is at or below
+    ``floor`` (a Ritz value is an upper bound: that is a flex found).
+
+    Examples
+    --------
+    >>> from closeranks.rigidity.matrix import rigidity_matrix, trivial_basis
+    >>> pos = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.8]]) - [0.5, 0.8 / 3]
+    >>> links = np.array([[0, 1], [1, 2], [0, 2]])
+    >>> R, T = rigidity_matrix(pos, links), trivial_basis(pos)
+    >>> sig, _, ok = inverse_iteration(R, T, pinned_operator(R, T, pos, links), 1, 3, 1e-12, 10)
+    >>> ok, round(float(sig[0]), 3)
+    (True, 1.172)
+    """
+    N = R.shape[1]
+    rng = np.random.default_rng(20021210)  # fixed start: reproducible answers
+    X = rng.standard_normal((N, min(block, N - T.shape[1])))
+    X = orthonormal(X - T @ (T.T @ X))
+    prev = None
+    sig = np.zeros(0)
+    for _ in range(steps):
+        X = apply(X)
+        X = orthonormal(X - T @ (T.T @ X))
+        sig, X = ritz(R, X)
+        if not np.all(np.isfinite(sig)):
+            return sig, X, False
+        if sig[0] <= floor:
+            return sig, X, True
+        k = min(want, sig.size)
+        if prev is not None and np.all(np.abs(sig[:k] - prev) <= rtol * sig[:k]):
+            return sig, X, True
+        prev = sig[:k]
+    return sig, X, False
