@@ -28,6 +28,7 @@ def _arrays(f):
     [
         pytest.param(lambda: lattice_formation(1000), marks=pytest.mark.slow),  # dense SVD of 2000 columns
         lambda: lattice_formation(330, 3),
+        lambda: cr.henneberg(330, 3, seed=2),  # 3D: the nested-dissection order of the pinned LU
         lambda: cr.henneberg(500, seed=1),
         lambda: cr.henneberg(500, seed=1, conditioned=False),
         lambda: cr.delaunay_formation(np.random.default_rng(1).random((450, 2)), kind="minimal-delaunay-edge"),

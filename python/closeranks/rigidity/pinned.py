@@ -14,14 +14,18 @@ Ordering
 --------
 What the LU costs is its fill. In 2D, SuperLU's COLAMD column ordering with partial
 pivoting is the best measured (default formation, ``n = 10^4``: 2.8e5 non-zeros in
-``L + U``; a geometric nested dissection 4.2e5). In 3D it fills badly (9.0e6, 15 s), and
-the positions give a better order: the rows are matched to the columns (a maximum
-bipartite matching, so that the diagonal is structurally non-zero), the vehicles are
-ordered by nested dissection along coordinate medians (each separator, the smaller
-boundary of the two halves, after both halves), and SuperLU keeps that order, preferring
-the diagonal pivot unless it is 100 times smaller than the column's largest
-(``diag_pivot_thresh=0.01``): 5.9e6 non-zeros, 5 s. The inverse iteration checks its own
-result (Rayleigh-Ritz on ``R``), so a less strict pivoting costs at most iterations.
+``L + U``, 0.15 s; geometric nested dissection 3.1e5, and its ordering costs more than
+the factorisation saves). In 3D COLAMD fills badly (9.0e6 non-zeros, 15 s on a loaded
+machine), and the positions give a better order: the rows are matched to the columns (a
+maximum bipartite matching, so that the diagonal is structurally non-zero), the vehicles
+are ordered by nested dissection along coordinate medians with minimum vertex covers as
+separators (:func:`nested_dissection`), and SuperLU keeps that order, preferring the
+diagonal pivot unless it is 100 times smaller than the column's largest
+(``diag_pivot_thresh=0.01``): 5.0e6 non-zeros, 2 s (with the smaller boundary as the
+separator instead of a cover: 5.9e6, 5 s; with threshold 0.1: 6.9e6; with 0.001 the
+iteration no longer settles). The inverse iteration checks its own result (Rayleigh-Ritz
+on ``R``): a pivoting too lax costs iterations, and if it does not settle, the shifted
+path of :mod:`closeranks.rigidity.margin` decides.
 """
 
 from __future__ import annotations
@@ -57,12 +61,37 @@ _LEAF = 32
 _DIAG_PIVOT = 0.01
 
 
+def _cover(cut: sp.csr_array) -> tuple[np.ndarray, np.ndarray]:
+    """A minimum vertex cover of the bipartite graph ``cut`` (rows x columns), as two
+    masks: König's construction from a maximum matching (alternating paths from the
+    unmatched rows; the cover is the rows not reached and the columns reached)."""
+    rows, cols = cut.shape
+    col_of_row = csgraph.maximum_bipartite_matching(cut, perm_type="column")
+    matched = col_of_row >= 0
+    row_of_col = np.full(cols, -1)
+    row_of_col[col_of_row[matched]] = np.flatnonzero(matched)
+    in_z = ~matched
+    reached = np.zeros(cols, bool)
+    frontier = in_z.copy()
+    transposed = cut.T.tocsr()
+    while frontier.any():
+        new = (transposed @ frontier.astype(float) > 0) & ~reached
+        reached |= new
+        frontier = np.zeros(rows, bool)
+        frontier[row_of_col[new]] = True  # a reached column is matched (the matching is maximum)
+        frontier &= ~in_z
+        in_z |= frontier
+    return ~in_z, reached
+
+
 def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
     """An elimination order of the vehicles by geometric nested dissection.
 
-    Each part is split at the median of its widest coordinate; the smaller of the two
-    boundaries (vehicles of one half linked to the other) is the separator, ordered after
-    both halves, which are ordered the same way down to parts of 32 vehicles.
+    Each part is split at the median of its widest coordinate; a smallest set of
+    vehicles meeting every link between the two halves (a minimum vertex cover of those
+    links, thinner than either half's boundary when links reach past their nearest
+    neighbours) is the separator, ordered after both halves, which are ordered the same
+    way down to parts of 32 vehicles.
 
     Examples
     --------
@@ -74,17 +103,6 @@ def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
     n = positions.shape[0]
     ends = np.concatenate([links[:, 0], links[:, 1]])
     adj = sp.csr_array((np.ones(ends.size), (ends, np.concatenate([links[:, 1], links[:, 0]]))), shape=(n, n))
-    indptr, indices = adj.indptr, adj.indices
-    side = np.zeros(n, np.int64)  # a fresh label per split marks "the other half"
-    label = 0
-
-    def boundary(part: np.ndarray) -> np.ndarray:
-        count = indptr[part + 1] - indptr[part]
-        owner = np.repeat(np.arange(part.size), count)
-        offset = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
-        hit = side[indices[np.repeat(indptr[part], count) + offset]] == label
-        return np.bincount(owner[hit], minlength=part.size) > 0
-
     order: list[np.ndarray] = []
     stack = [np.arange(n)]
     # Iterative, emitting in reverse (separator, second half, first half), reversed at the end.
@@ -95,21 +113,11 @@ def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
             continue
         p = positions[part]
         axis = int(np.argmax(p.max(axis=0) - p.min(axis=0)))
-        half = part.size // 2
-        split = np.argpartition(p[:, axis], half)
-        low, high = part[split[:half]], part[split[half:]]
-        label += 1
-        side[high] = label
-        b_low = boundary(low)
-        label += 1
-        side[low] = label
-        b_high = boundary(high)
-        if np.count_nonzero(b_low) <= np.count_nonzero(b_high):
-            sep, low = low[b_low], low[~b_low]
-        else:
-            sep, high = high[b_high], high[~b_high]
-        order.append(sep)
-        stack.extend([low, high])
+        split = np.argpartition(p[:, axis], part.size // 2)
+        low, high = part[split[: part.size // 2]], part[split[part.size // 2 :]]
+        in_low, in_high = _cover(adj[low][:, high].tocsr())
+        order.append(np.concatenate([low[in_low], high[in_high]]))
+        stack.extend([low[~in_low], high[~in_high]])
     return np.concatenate(order[::-1]) if order else np.zeros(0, np.int64)
 
 
