@@ -14,7 +14,8 @@ import pytest
 import closeranks as cr
 from closeranks.cli import main
 from closeranks.closing.stiffen import _candidates, stiffen
-from closeranks.rigidity.margin import NEARLY_FLEXIBLE, margin_verdict, rigidity_margin, softest_modes
+from closeranks.rigidity.margin import NEARLY_FLEXIBLE, margin_verdict, rigidity_margin
+from closeranks.rigidity.modes import SoftModes, softest_modes
 from closeranks.simulation import lattice_formation
 
 
@@ -61,6 +62,24 @@ def test_softest_modes_match_the_margin():
     m = rigidity_margin(pos, links)
     assert sig[0] == pytest.approx(m.margin, rel=1e-9) and smax == pytest.approx(m.sigma_max, rel=1e-9)
     assert V.shape == (120, 3)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_soft_modes_with_added_links_keep_one_factorisation_and_agree(dim):
+    # Above the dense limit: the pinned LU of the isostatic base with the added links as a
+    # low-rank term, against the modes of the whole formation computed afresh.
+    pos, links = _arrays(cr.henneberg(600 if dim == 2 else 400, dim, seed=5))
+    modes = SoftModes(pos, links)
+    assert modes.inverse is not None
+    extra = [[0, 9], [3, 17], [20, 41]]
+    modes.add(extra[:1])
+    modes(4)
+    modes.add(extra[1:])
+    sig, _, smax = modes(4)
+    ref, _, ref_smax = softest_modes(pos, np.vstack([links, extra]), 4)
+    assert np.allclose(sig, ref, rtol=1e-6) and smax == pytest.approx(ref_smax, rel=1e-8)
+    dense = rigidity_margin(pos, np.vstack([links, extra]), method="dense")
+    assert sig[0] == pytest.approx(dense.margin, rel=1e-6)
 
 
 def _brute_minimum(pos, links, cand, target, most):

@@ -29,8 +29,9 @@ import numpy as np
 from .._deps import lazy
 from ..errors import FormationError
 from ..model import registry
-from ..rigidity.margin import NEARLY_FLEXIBLE, rigidity_margin, softest_modes
+from ..rigidity.margin import NEARLY_FLEXIBLE, rigidity_margin
 from ..rigidity.matrix import trivial_motions
+from ..rigidity.modes import SoftModes
 from ..validation import check_int, check_number
 
 if TYPE_CHECKING:
@@ -51,6 +52,10 @@ DEFAULT_TARGET = 100 * NEARLY_FLEXIBLE
 _MODES = 8
 # Candidates within this fraction of the best predicted value count as ties.
 _TIE = 0.01
+# Exact scores are computed for candidates in chunks of this many, best bound first.
+_CHUNK = 2048
+# Bisection steps of the secular equation (2^-50 of the bracket).
+_BISECTIONS = 50
 # Links per round (then the margin is recomputed): one for small formations, where a
 # recomputation is cheap and the model's optimism in a batch costs links (measured:
 # a 300-vehicle Henneberg formation to 1e-3 takes 27 links one by one, 47 in batches
@@ -126,16 +131,20 @@ def _candidates(pos: np.ndarray, links: np.ndarray, max_range: float) -> np.ndar
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0], lengths))]
 
 
-def _smallest_after(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
+def _smallest_after(
+    lam: np.ndarray, W: np.ndarray, lo: np.ndarray | None = None, hi: np.ndarray | None = None
+) -> np.ndarray:
     """Smallest eigenvalue of ``diag(lam) + w w^T`` for each row ``w`` of ``W`` (``lam``
     ascending): the root in ``[lam_1, lam_1 + |w|^2]`` (and below ``lam_2``) of the
-    secular equation ``1 + sum_i w_i^2 / (lam_i - x) = 0``, by bisection."""
+    secular equation ``1 + sum_i w_i^2 / (lam_i - x) = 0``, by bisection (in the bracket
+    ``[lo, hi]`` if given, e.g. from :func:`_bounds`)."""
     w2 = W**2
-    lo = np.full(W.shape[0], lam[0])
-    hi = lam[0] + w2.sum(axis=1)
-    if lam.size > 1:
-        hi = np.minimum(hi, lam[1])
-    for _ in range(60):
+    if lo is None or hi is None:
+        lo = np.full(W.shape[0], lam[0])
+        hi = lam[0] + w2.sum(axis=1)
+        if lam.size > 1:
+            hi = np.minimum(hi, lam[1])
+    for _ in range(_BISECTIONS):
         mid = 0.5 * (lo + hi)
         with np.errstate(divide="ignore", invalid="ignore"):
             f = 1.0 + np.sum(w2 / (lam[None, :] - mid[:, None]), axis=1)
@@ -146,35 +155,41 @@ def _smallest_after(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
     return lo
 
 
-def _upper_bound(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """An upper bound of :func:`_smallest_after` for each row of ``W``, cheap: the smallest
-    eigenvalue of the matrix compressed to its first two coordinates (Cauchy interlacing)."""
+def _bounds(lam: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of :func:`_smallest_after` for each row ``w`` of ``W``, in
+    closed form: the smallest eigenvalues of two 2 x 2 matrices. Upper: the matrix
+    compressed to its first two coordinates (Cauchy interlacing). Lower: every mode past
+    the first moved down to ``lam_2`` with their weight (``diag(lam_1, lam_2) + u u^T``,
+    ``u = (w_1, |w_2..k|)``), whose secular function is above the true one."""
     a = lam[0] + W[:, 0] ** 2
     if lam.size == 1:
-        return a
-    c = lam[1] + W[:, 1] ** 2
-    b = W[:, 0] * W[:, 1]
-    return 0.5 * (a + c) - np.sqrt((0.5 * (a - c)) ** 2 + b**2)
+        return a, a
 
+    def smallest(c: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return 0.5 * (a + c) - np.sqrt((0.5 * (a - c)) ** 2 + b**2)
 
-# Exact scores are computed for candidates in chunks of this many, best bound first.
-_CHUNK = 512
+    tail = np.sum(W[:, 1:] ** 2, axis=1)
+    lower = smallest(lam[1] + tail, W[:, 0] * np.sqrt(tail))
+    upper = smallest(lam[1] + W[:, 1] ** 2, W[:, 0] * W[:, 1])
+    return lower, upper
 
 
 def _best_candidate(lam: np.ndarray, W: np.ndarray, used: np.ndarray) -> tuple[int, float]:
     """The candidate (row of ``W``) with the largest predicted smallest eigenvalue, the
     first in cost order among near ties, and that value; ``(-1, -inf)`` if none is left.
-    Exact scores only where the bound of :func:`_upper_bound` can still reach the best:
-    in a large formation that is a few chunks out of ~10^5 candidates."""
-    ub = _upper_bound(lam, W)
-    ub[used] = -np.inf
-    order = np.argsort(-ub, kind="stable")
+    Exact scores in chunks, largest upper bound (:func:`_bounds`) first, only while the
+    bound can still reach the best (or tie with it): measured at 10^4 vehicles, ~2 10^4
+    of ~2 10^5 candidates."""
+    lower, upper = _bounds(lam, W)
+    upper[used] = -np.inf
+    order = np.argsort(-upper, kind="stable")
     scores = np.full(W.shape[0], -np.inf)
-    best, threshold, start = -np.inf, -np.inf, 0
-    # Evaluate while a candidate's bound could beat the best, or tie with it.
-    while start < order.size and np.isfinite(ub[order[start]]) and ub[order[start]] >= threshold:
+    best = float(np.max(lower, where=~used, initial=-np.inf))
+    threshold = best - _TIE * (best - lam[0]) if np.isfinite(best) else -np.inf
+    start = 0
+    while start < order.size and np.isfinite(upper[order[start]]) and upper[order[start]] >= threshold:
         idx = order[start : start + _CHUNK]
-        scores[idx] = _smallest_after(lam, W[idx])
+        scores[idx] = _smallest_after(lam, W[idx], np.maximum(lower[idx], lam[0]), upper[idx])
         start += _CHUNK
         best = float(scores.max())
         threshold = best - _TIE * (best - lam[0])
@@ -242,7 +257,8 @@ def _grow(pos: np.ndarray, g: _Growth, cand: np.ndarray, goal: float, max_links:
     n, d = pos.shape
     first = g.links.shape[0]
     per_round = _PER_ROUND_SMALL if n * d <= _SMALL_COLUMNS else _PER_ROUND_LARGE
-    modes = None
+    modes = SoftModes(pos, g.links)
+    found = None
     exact = True
     while g.relative_margin < goal:
         budget = per_round if max_links is None else min(per_round, max_links - (g.links.shape[0] - first))
@@ -252,16 +268,17 @@ def _grow(pos: np.ndarray, g: _Growth, cand: np.ndarray, goal: float, max_links:
         if cand.shape[0] == 0:
             g.notes.append(f"no candidate link left within max_range={reach:.4g}")
             break
-        sig, V, smax = modes if modes is not None else softest_modes(pos, g.links, _MODES)
+        sig, V, smax = found if found is not None else modes(_MODES)
         picks = _pick(pos, cand, sig, V, (goal * smax) ** 2, budget)
         if not picks:
             g.notes.append("no candidate link raises the softest modes")
             break
         g.links = np.vstack([g.links, cand[picks]])
+        modes.add(cand[picks])
         cand = np.delete(cand, picks, axis=0)
         g.rounds += 1
-        modes = softest_modes(pos, g.links, _MODES)
-        g.relative_margin, exact = float(modes[0][0] / modes[2]), False
+        found = modes(_MODES)
+        g.relative_margin, exact = float(found[0][0] / found[2]), False
         if g.relative_margin >= goal:
             g.relative_margin, exact = rigidity_margin(pos, g.links).relative_margin, True
     if not exact:

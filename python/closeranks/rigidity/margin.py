@@ -65,19 +65,17 @@ from ..errors import FormationError
 from ..model import registry
 from .matrix import EPS, as_pairs, as_positions, rigidity_matrix, trivial_basis, trivial_motions
 from .pinned import inverse_iteration, pinned_operator
-from .spectrum import COMPLETE, STOPPED, smallest_singular
+from .spectrum import COMPLETE, STOPPED, largest_singular, smallest_singular
 
 if TYPE_CHECKING:
     import numpy.typing as npt
     import scipy.linalg as linalg
     import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
 
     from ..model import Formation
 else:
     linalg = lazy("scipy.linalg")
     sp = lazy("scipy.sparse")
-    spla = lazy("scipy.sparse.linalg")
 
 __all__ = [
     "MarginResult",
@@ -86,12 +84,12 @@ __all__ = [
     "is_infinitesimally_rigid",
     "formation_margin",
     "margin_verdict",
-    "softest_modes",
+    "DENSE_COLUMNS",
 ]
 
-# Dense SVD up to this many columns (d * n): under a second on two cores; above
-# it the sparse path is faster and (see _smallest_singular) as accurate.
-_DENSE_COLUMNS = 1000
+#: Dense SVD up to this many columns (``d n``): under a second on two cores; above it
+#: the sparse path is faster and as accurate.
+DENSE_COLUMNS = 1000
 # Most flexes (or self-stresses) counted one by one in the sparse path.
 _MAX_NULL = 64
 
@@ -204,18 +202,6 @@ def _dense_singular_values(R: sp.csr_array) -> np.ndarray:
     return linalg.svd(tri, compute_uv=False, check_finite=False)
 
 
-def _sigma_max(R: sp.csr_array) -> float:
-    if R.shape[0] == 0 or R.nnz == 0:
-        return 0.0
-    A = R.T.tocsr() @ R
-    if A.shape[0] <= 2:
-        return math.sqrt(max(float(np.linalg.eigvalsh(A.toarray())[-1]), 0.0))
-    lam = spla.eigsh(
-        A, k=1, which="LA", tol=1e-8, ncv=min(A.shape[0], 20), v0=np.ones(A.shape[0]), return_eigenvectors=False
-    )
-    return math.sqrt(max(float(lam[0]), 0.0))
-
-
 @dataclass
 class _Numbers:
     """What one margin computation found (dense or sparse)."""
@@ -287,66 +273,12 @@ def _pinned_smallest(
     return sig, converged
 
 
-def softest_modes(positions: npt.ArrayLike, links: npt.ArrayLike, k: int = 6) -> tuple[np.ndarray, np.ndarray, float]:
-    """The ``k`` smallest non-trivial singular values of ``R(p)`` with their right
-    singular vectors (the softest motions), and ``sigma_max``.
-
-    Vectors are ``(d n, k)``, vehicle ``i`` owning rows ``d i .. d i + d - 1``, orthogonal
-    to the trivial motions. Dense SVD for ``d n <= 1000``; above, inverse iteration with
-    the pinned LU (isostatic) or the shifted normal matrix (redundant links), Ritz on
-    ``R``, to a relative accuracy of about 1e-6 (enough to rank candidate links; the
-    margin itself comes from :func:`rigidity_margin`).
-
-    Examples
-    --------
-    >>> sig, V, smax = softest_modes([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1], [1, 2], [2, 3], [3, 0]], k=1)
-    >>> float(sig[0]) < 1e-12, V.shape
-    (True, (8, 1))
-    """
-    p = as_positions(positions)
-    n, _d = p.shape
-    e = as_pairs(links, n, "links")
-    pc = p - p.mean(axis=0) if n else p
-    R = rigidity_matrix(pc, e).tocsr()
-    m, N = R.shape
-    T = trivial_basis(pc)
-    free = N - T.shape[1]
-    k = max(1, min(int(k), free))
-    if N <= _DENSE_COLUMNS:
-        # SVD of R on an orthonormal basis Q of the complement of the trivial motions.
-        Q = linalg.null_space(T.T) if T.shape[1] else np.eye(N)
-        _, s, Vt = np.linalg.svd(R.toarray() @ Q)
-        full = np.zeros(Q.shape[1])
-        full[: s.size] = s
-        order = np.argsort(full, kind="stable")[:k]
-        smax = float(linalg.norm(R.toarray(), 2)) if m else 0.0
-        return full[order], Q @ Vt[order].T, smax
-    smax = _sigma_max(R)
-    Rn = (R / smax).tocsr() if smax > 0 else R
-    apply = pinned_operator(Rn, T, pc, e) if m == free else None
-    if apply is None:
-        c = 1e-12
-        lu = spla.splu(
-            (Rn.T @ Rn + c * sp.identity(N, format="csr")).tocsc(),
-            permc_spec="MMD_AT_PLUS_A",
-            diag_pivot_thresh=1e-3,
-            options={"SymmetricMode": True},
-        )
-
-        def apply(Y: np.ndarray) -> np.ndarray:
-            Z = lu.solve(np.ascontiguousarray(Y - T @ (T.T @ Y)))
-            return Z - T @ (T.T @ Z)
-
-    sig, X, _ = inverse_iteration(Rn, T, apply, k, k + 4, 1e-6, 40)
-    return sig[:k] * smax, X[:, :k], smax
-
-
 def _sparse_numbers(
     R: sp.csr_array, pc: np.ndarray, e: np.ndarray, expected: int, t: int, tol: float | None, need_rank: bool
 ) -> _Numbers | None:
     """The sparse path; None when ``need_rank`` is False and a flex was found."""
     m, N = R.shape
-    smax = _sigma_max(R)
+    smax = largest_singular(R)
     tl = _tolerance(tol, m, N, smax)
     T = trivial_basis(pc)
     gap = t - T.shape[1]  # > 0 only for degenerate positions (rotations act trivially)
@@ -415,7 +347,7 @@ def _margin_impl(
     # trivial basis of the sparse path) well conditioned far from the origin.
     pc = p - p.mean(axis=0) if n else p
     R = rigidity_matrix(pc, e)
-    dense = method == "dense" or (method == "auto" and N <= _DENSE_COLUMNS)
+    dense = method == "dense" or (method == "auto" and N <= DENSE_COLUMNS)
     found = _dense_numbers(R, expected, tol) if dense else _sparse_numbers(R, pc, e, expected, t, tol, need_rank)
     if found is None:
         return None

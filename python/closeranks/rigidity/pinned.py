@@ -8,7 +8,8 @@ basis ``T``), invertible exactly when the framework is infinitesimally rigid; fo
 orthogonal to the trivial motions ``P M^-1 [(M^-T P y)_{1..m}; 0] = (R^T R)^+ y`` (``P``
 projects the trivial motions out). Its condition number is about ``1 / relative_margin``,
 not the square of it, so inverse iteration with it resolves singular values down to about
-``1e-13 sigma_max``.
+``1e-13 sigma_max``. Links added to an isostatic base (stiffening) enter as a low-rank
+term (:class:`PinnedInverse`), so one LU serves a whole stiffening.
 
 Ordering
 --------
@@ -50,7 +51,7 @@ else:
     csgraph = lazy("scipy.sparse.csgraph")
     spla = lazy("scipy.sparse.linalg")
 
-__all__ = ["Operator", "inverse_iteration", "nested_dissection", "pinned_operator"]
+__all__ = ["Operator", "PinnedInverse", "inverse_iteration", "nested_dissection", "pinned_operator"]
 
 #: ``Y -> (R^T R)^+ Y`` for a block ``Y`` of column vectors.
 Operator = Callable[[np.ndarray], np.ndarray]
@@ -160,21 +161,59 @@ def _factor(M: sp.csr_array, positions: np.ndarray, links: np.ndarray) -> _Pinne
     )
 
 
-def pinned_operator(R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links: np.ndarray) -> Operator | None:
+class PinnedInverse:
+    """``Y -> (R^T R)^+ Y`` on the complement of the trivial motions, for ``R = [R0; A]``:
+    an isostatic ``R0`` through one LU of its square pinned matrix, and rows ``A`` added
+    later (links added to the isostatic base) as a low-rank term (module notes).
+
+    With ``K = P M^-1 [I; 0]`` (so ``(R0^T R0)^+ = K K^T``) and ``A K = U S V^T``,
+    ``(R0^T R0 + A^T A)^+ = K (I - V diag(s^2 / (1 + s^2)) V^T) K^T``: every factor in
+    it is bounded, and one LU serves every round of stiffening.
+    """
+
+    def __init__(self, lu: _PinnedLU, T: np.ndarray, m: int) -> None:
+        self.lu, self.T, self.m = lu, T, m
+        self.N = T.shape[0]
+        self.KtA = np.zeros((m, 0))  # K^T A^T of the rows added so far
+        self.V, self.damp = np.zeros((m, 0)), np.zeros(0)
+
+    def _kt(self, Y: np.ndarray) -> np.ndarray:
+        return self.lu.solve_transposed(Y - self.T @ (self.T.T @ Y))[: self.m]
+
+    def add_rows(self, A: sp.csr_array) -> None:
+        """Take rows ``A`` (in the scale of ``R0``) into the operator."""
+        self.KtA = np.hstack([self.KtA, self._kt(A.T.toarray())])
+        V, s, _ = linalg.svd(self.KtA, full_matrices=False, check_finite=False)
+        self.V, self.damp = V, s**2 / (1.0 + s**2)
+
+    def __call__(self, Y: np.ndarray) -> np.ndarray:
+        W = self._kt(Y)
+        W = W - self.V @ (self.damp[:, None] * (self.V.T @ W))
+        Z = self.lu.solve(np.vstack([W, np.zeros((self.N - self.m, Y.shape[1]))]))
+        return Z - self.T @ (self.T.T @ Z)
+
+
+def pinned_operator(R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links: np.ndarray) -> PinnedInverse | None:
     """``Y -> (R^T R)^+ Y`` on the complement of ``span(T)`` through one LU of the square
     pinned matrix of an isostatic ``R`` (module notes); None if it is singular.
 
     ``R`` is the rigidity matrix of ``links`` at the centred ``positions`` (any scale),
-    ``T`` the orthonormal trivial basis.
+    ``T`` the orthonormal trivial basis. Rows added later
+    (:meth:`PinnedInverse.add_rows`) keep the same LU.
 
     Examples
     --------
     >>> from closeranks.rigidity.matrix import rigidity_matrix, trivial_basis
-    >>> pos = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.8]]) - [0.5, 0.8 / 3]
-    >>> links = np.array([[0, 1], [1, 2], [0, 2]])
+    >>> pos = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]) - 0.5
+    >>> links = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2]])
     >>> R, T = rigidity_matrix(pos, links), trivial_basis(pos)
-    >>> y = np.linalg.qr(np.hstack([T, np.ones((6, 1))]))[0][:, 3:]  # off the trivial motions
-    >>> bool(np.allclose(pinned_operator(R, T, pos, links)(y), np.linalg.pinv((R.T @ R).toarray()) @ y))
+    >>> y = np.linalg.qr(np.hstack([T, np.ones((8, 2))]))[0][:, 3:]  # off the trivial motions
+    >>> inv = pinned_operator(R, T, pos, links)
+    >>> bool(np.allclose(inv(y), np.linalg.pinv((R.T @ R).toarray()) @ y))
+    True
+    >>> inv.add_rows(rigidity_matrix(pos, [[1, 3]]))  # the other diagonal
+    >>> R2 = rigidity_matrix(pos, [[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
+    >>> bool(np.allclose(inv(y), np.linalg.pinv((R2.T @ R2).toarray()) @ y))
     True
     """
     m, N = R.shape
@@ -185,13 +224,7 @@ def pinned_operator(R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links
         lu = _factor(sp.vstack([R, pins], format="csr"), positions, links)
     except RuntimeError:  # an exactly singular pivot
         return None
-
-    def apply(Y: np.ndarray) -> np.ndarray:
-        W = lu.solve_transposed(Y - T @ (T.T @ Y))[:m]
-        Z = lu.solve(np.vstack([W, np.zeros((N - m, Y.shape[1]))]))
-        return Z - T @ (T.T @ Z)
-
-    return apply
+    return PinnedInverse(lu, T, m)
 
 
 def inverse_iteration(
@@ -203,11 +236,13 @@ def inverse_iteration(
     rtol: float,
     steps: int,
     floor: float = -1.0,
+    start: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """Block inverse iteration with ``apply ~ (R^T R)^+``, Rayleigh-Ritz on ``R``:
     (ascending Ritz values, their vectors, converged). It stops when the ``want``
     smallest values settle to ``rtol``, or as soon as the smallest is at or below
-    ``floor`` (a Ritz value is an upper bound: that is a flex found).
+    ``floor`` (a Ritz value is an upper bound: that is a flex found). ``start``: vectors
+    to begin with (the rest of the block random).
 
     Examples
     --------
@@ -222,6 +257,8 @@ def inverse_iteration(
     N = R.shape[1]
     rng = np.random.default_rng(20021210)  # fixed start: reproducible answers
     X = rng.standard_normal((N, min(block, N - T.shape[1])))
+    if start is not None:
+        X[:, : start.shape[1]] = start[:, : X.shape[1]]
     X = orthonormal(X - T @ (T.T @ X))
     prev = None
     sig = np.zeros(0)

@@ -23,7 +23,7 @@ else:
     sp = lazy("scipy.sparse")
     spla = lazy("scipy.sparse.linalg")
 
-__all__ = ["COMPLETE", "CAPPED", "STOPPED", "smallest_singular"]
+__all__ = ["COMPLETE", "CAPPED", "STOPPED", "largest_singular", "smallest_singular"]
 
 # Shift of the normal matrix, relative to sigma_max^2: well above its rounding
 # level (a few eps) so that R^T R + c I stays numerically positive definite; as
@@ -199,3 +199,23 @@ def smallest_singular(
         if k >= k_cap or b >= free:
             return sig, CAPPED
         k *= 2
+
+
+def largest_singular(R: sp.csr_array) -> float:
+    """``sigma_max`` of a sparse ``R``: Lanczos on ``R^T R`` (relative accuracy ~1e-8).
+
+    Examples
+    --------
+    >>> import scipy.sparse as sps
+    >>> round(largest_singular(sps.csr_array(np.diag([3.0, 1.0, 2.0]))), 6)
+    3.0
+    """
+    if R.shape[0] == 0 or R.nnz == 0:
+        return 0.0
+    A = R.T.tocsr() @ R
+    if A.shape[0] <= 2:
+        return math.sqrt(max(float(np.linalg.eigvalsh(A.toarray())[-1]), 0.0))
+    lam = spla.eigsh(
+        A, k=1, which="LA", tol=1e-8, ncv=min(A.shape[0], 20), v0=np.ones(A.shape[0]), return_eigenvectors=False
+    )
+    return math.sqrt(max(float(lam[0]), 0.0))
