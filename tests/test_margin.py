@@ -13,7 +13,7 @@ import pytest
 
 import closeranks as cr
 from closeranks.cli import main
-from closeranks.closing.stiffen import _candidates, stiffen
+from closeranks.closing.stiffen import _bounds, _candidates, _smallest_after, stiffen
 from closeranks.rigidity.margin import NEARLY_FLEXIBLE, margin_verdict, rigidity_margin
 from closeranks.rigidity.modes import SoftModes, softest_modes
 from closeranks.simulation import lattice_formation
@@ -80,6 +80,19 @@ def test_soft_modes_with_added_links_keep_one_factorisation_and_agree(dim):
     assert np.allclose(sig, ref, rtol=1e-6) and smax == pytest.approx(ref_smax, rel=1e-8)
     dense = rigidity_margin(pos, np.vstack([links, extra]), method="dense")
     assert sig[0] == pytest.approx(dense.margin, rel=1e-6)
+
+
+def test_stiffen_scores_and_their_bounds_match_the_eigenvalues():
+    # The smallest eigenvalue of diag(lam) + w w^T (the predicted margin of a candidate),
+    # its closed-form bounds (Cauchy interlacing), and the bisection inside them.
+    rng = np.random.default_rng(0)
+    lam = np.sort(rng.random(8)) ** 3
+    W = rng.standard_normal((300, 8)) * rng.random((300, 1)) ** 4
+    ref = np.array([np.linalg.eigvalsh(np.diag(lam) + np.outer(w, w))[0] for w in W])
+    lower, upper = _bounds(lam, W)
+    assert np.all(lower <= ref * (1 + 1e-12)) and np.all(upper >= ref * (1 - 1e-12))
+    assert np.allclose(_smallest_after(lam, W, np.maximum(lower, lam[0]), upper), ref, rtol=1e-9, atol=1e-15)
+    assert np.allclose(_smallest_after(lam, W), ref, rtol=1e-9, atol=1e-15)
 
 
 def _brute_minimum(pos, links, cand, target, most):
