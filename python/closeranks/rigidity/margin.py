@@ -47,9 +47,14 @@ out). One sparse LU of ``M`` (not of the squared matrix: its condition number is
 about ``1 / relative_margin``, not the square of it), then block inverse iteration
 with that operator and Rayleigh-Ritz on ``R``, resolves singular values down to
 about ``1e-13 sigma_max`` without any shift (so nothing has to be separated from a
-shift), in a few iterations: measured at ``n = 10^4``, 0.3 s in 2D and 1.1 s in 3D
-(CPU time) where the shifted path takes 0.8 s and 9 s. If ``M`` is singular, or the
-smallest value found is not clearly above the tolerance, the shifted path decides.
+shift), in a few iterations (:mod:`closeranks.rigidity.pinned`, which also orders the
+LU). Measured on the default formations (``cr.henneberg``) at ``n = 10^4``: 0.5 s in 2D
+and 2.7 s in 3D (CPU time). If ``M`` is singular, or the iteration does not settle clearly
+above the tolerance, the shifted path decides; except that a Ritz value at or below the
+tolerance is a flex for certain, which ends the search of
+:func:`is_infinitesimally_rigid`, and above 50,000 columns also that of
+:func:`rigidity_margin` (the shifted path would take minutes to count every flex; the
+rank is then an upper bound, ``rank_exact`` False).
 """
 
 from __future__ import annotations
@@ -121,9 +126,10 @@ class MarginResult:
     rank_exact : bool
         True unless the sparse path met a framework with more than 64 singular
         values below about ``3e-7 sigma_max`` (so close to degenerate in so many
-        places that they cannot all be resolved cheaply). Then ``rank`` is an upper
-        bound (every null direction found is certain, some may be missed) and
-        ``margin``, if not 0, an upper bound of the true margin.
+        places that they cannot all be resolved cheaply), or an isostatic one of more
+        than 50,000 columns with a flex (the fast path counts the flexes it found, not
+        all). Then ``rank`` is an upper bound (every null direction found is certain,
+        some may be missed) and ``margin``, if not 0, an upper bound of the true margin.
     """
 
     margin: float
@@ -248,6 +254,7 @@ def _count_stresses(R: sp.csr_array, smax: float, tl: float) -> tuple[int, bool]
 # needs only the smallest; measured, a block of 4 settles it in 3-6 steps, like 6 did).
 _PINNED_WANT, _PINNED_EXTRA = 1, 3
 _PINNED_STEPS = 60
+_PINNED_PLAIN_STEPS = 8
 _PINNED_RTOL = 1e-10
 # Above this many columns a flex found by the pinned path is not counted by the shifted
 # path (minutes at 2 10^5 columns): the rank is then an upper bound (rank_exact False).
@@ -265,9 +272,15 @@ def _pinned_smallest(
     apply = pinned_operator(R, T, pc, e)
     if apply is None:
         return None
-    sig, _, converged = inverse_iteration(
-        R, T, apply, _PINNED_WANT, _PINNED_WANT + _PINNED_EXTRA, _PINNED_RTOL, _PINNED_STEPS, floor
-    )
+    block = _PINNED_WANT + _PINNED_EXTRA
+    sig, X, converged = inverse_iteration(R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_PLAIN_STEPS, floor)
+    if not converged and np.all(np.isfinite(sig)):
+        # Not settled in a few steps: the LU is not accurate enough (measured: 3D, 3 10^4
+        # vehicles, relative margin 6e-10); refined solves settle it.
+        apply.refine(2)
+        sig, X, converged = inverse_iteration(
+            R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_STEPS, floor, start=X
+        )
     if not np.all(np.isfinite(sig)):
         return None
     return sig, converged

@@ -123,20 +123,35 @@ def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
 
 
 class _PinnedLU:
-    """LU of ``M[rows][:, cols]``; solves with ``M`` or ``M^T``."""
+    """LU of ``M[rows][:, cols]``; solves with ``M`` or ``M^T``, with ``refine`` steps of
+    iterative refinement (residual from ``M`` itself) each."""
 
     def __init__(self, M: sp.csr_array, rows: np.ndarray, cols: np.ndarray, **options: object) -> None:
         self.lu = spla.splu(M[rows][:, cols].tocsc(), **options)
+        self.M, self.Mt = M, M.T.tocsr()
         self.rows, self.cols = rows, cols
+        self.refine = 0
 
-    def solve(self, b: np.ndarray) -> np.ndarray:
+    def _once(self, b: np.ndarray) -> np.ndarray:
         x = np.empty_like(b)
         x[self.cols] = self.lu.solve(np.ascontiguousarray(b[self.rows]))
         return x
 
-    def solve_transposed(self, c: np.ndarray) -> np.ndarray:
+    def _once_transposed(self, c: np.ndarray) -> np.ndarray:
         y = np.empty_like(c)
         y[self.rows] = self.lu.solve(np.ascontiguousarray(c[self.cols]), trans="T")
+        return y
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = self._once(b)
+        for _ in range(self.refine):
+            x += self._once(b - self.M @ x)
+        return x
+
+    def solve_transposed(self, c: np.ndarray) -> np.ndarray:
+        y = self._once_transposed(c)
+        for _ in range(self.refine):
+            y += self._once_transposed(c - self.Mt @ y)
         return y
 
 
@@ -176,6 +191,11 @@ class PinnedInverse:
         self.N = T.shape[0]
         self.KtA = np.zeros((m, 0))  # K^T A^T of the rows added so far
         self.V, self.damp = np.zeros((m, 0)), np.zeros(0)
+
+    def refine(self, steps: int) -> None:
+        """Solve with ``steps`` steps of iterative refinement from now on: for an LU whose
+        lax pivoting (3D order) lost the accuracy the iteration needs."""
+        self.lu.refine = steps
 
     def _kt(self, Y: np.ndarray) -> np.ndarray:
         return self.lu.solve_transposed(Y - self.T @ (self.T.T @ Y))[: self.m]
