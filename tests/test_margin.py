@@ -13,8 +13,9 @@ import pytest
 
 import closeranks as cr
 from closeranks.cli import main
-from closeranks.closing.stiffen import _candidates, stiffen
-from closeranks.rigidity.margin import NEARLY_FLEXIBLE, margin_verdict, rigidity_margin, softest_modes
+from closeranks.closing.stiffen import _bounds, _candidates, _smallest_after, stiffen
+from closeranks.rigidity.margin import NEARLY_FLEXIBLE, margin_verdict, rigidity_margin
+from closeranks.rigidity.modes import SoftModes, softest_modes
 from closeranks.simulation import lattice_formation
 
 
@@ -28,6 +29,7 @@ def _arrays(f):
     [
         pytest.param(lambda: lattice_formation(1000), marks=pytest.mark.slow),  # dense SVD of 2000 columns
         lambda: lattice_formation(330, 3),
+        lambda: cr.henneberg(330, 3, seed=2),  # 3D: the nested-dissection order of the pinned LU
         lambda: cr.henneberg(500, seed=1),
         lambda: cr.henneberg(500, seed=1, conditioned=False),
         lambda: cr.delaunay_formation(np.random.default_rng(1).random((450, 2)), kind="minimal-delaunay-edge"),
@@ -60,6 +62,37 @@ def test_softest_modes_match_the_margin():
     m = rigidity_margin(pos, links)
     assert sig[0] == pytest.approx(m.margin, rel=1e-9) and smax == pytest.approx(m.sigma_max, rel=1e-9)
     assert V.shape == (120, 3)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_soft_modes_with_added_links_keep_one_factorisation_and_agree(dim):
+    # Above the dense limit: the pinned LU of the isostatic base with the added links as a
+    # low-rank term, against the modes of the whole formation computed afresh.
+    pos, links = _arrays(cr.henneberg(600 if dim == 2 else 400, dim, seed=5))
+    modes = SoftModes(pos, links)
+    assert modes.inverse is not None
+    extra = [[0, 9], [3, 17], [20, 41]]
+    modes.add(extra[:1])
+    modes(4)
+    modes.add(extra[1:])
+    sig, _, smax = modes(4)
+    ref, _, ref_smax = softest_modes(pos, np.vstack([links, extra]), 4)
+    assert np.allclose(sig, ref, rtol=1e-6) and smax == pytest.approx(ref_smax, rel=1e-8)
+    dense = rigidity_margin(pos, np.vstack([links, extra]), method="dense")
+    assert sig[0] == pytest.approx(dense.margin, rel=1e-6)
+
+
+def test_stiffen_scores_and_their_bounds_match_the_eigenvalues():
+    # The smallest eigenvalue of diag(lam) + w w^T (the predicted margin of a candidate),
+    # its closed-form bounds (Cauchy interlacing), and the bisection inside them.
+    rng = np.random.default_rng(0)
+    lam = np.sort(rng.random(8)) ** 3
+    W = rng.standard_normal((300, 8)) * rng.random((300, 1)) ** 4
+    ref = np.array([np.linalg.eigvalsh(np.diag(lam) + np.outer(w, w))[0] for w in W])
+    lower, upper = _bounds(lam, W)
+    assert np.all(lower <= ref * (1 + 1e-12)) and np.all(upper >= ref * (1 - 1e-12))
+    assert np.allclose(_smallest_after(lam, W, np.maximum(lower, lam[0]), upper), ref, rtol=1e-9, atol=1e-15)
+    assert np.allclose(_smallest_after(lam, W), ref, rtol=1e-9, atol=1e-15)
 
 
 def _brute_minimum(pos, links, cand, target, most):

@@ -47,9 +47,14 @@ out). One sparse LU of ``M`` (not of the squared matrix: its condition number is
 about ``1 / relative_margin``, not the square of it), then block inverse iteration
 with that operator and Rayleigh-Ritz on ``R``, resolves singular values down to
 about ``1e-13 sigma_max`` without any shift (so nothing has to be separated from a
-shift), in a few iterations: measured at ``n = 10^4``, 0.3 s in 2D and 1.1 s in 3D
-(CPU time) where the shifted path takes 0.8 s and 9 s. If ``M`` is singular, or the
-smallest value found is not clearly above the tolerance, the shifted path decides.
+shift), in a few iterations (:mod:`closeranks.rigidity.pinned`, which also orders the
+LU). Measured on the default formations (``cr.henneberg``) at ``n = 10^4``: 0.5 s in 2D
+and 2.7 s in 3D (CPU time). If ``M`` is singular, or the iteration does not settle clearly
+above the tolerance, the shifted path decides; except that a Ritz value at or below the
+tolerance is a flex for certain, which ends the search of
+:func:`is_infinitesimally_rigid`, and above 50,000 columns also that of
+:func:`rigidity_margin` (the shifted path would take minutes to count every flex; the
+rank is then an upper bound, ``rank_exact`` False).
 """
 
 from __future__ import annotations
@@ -63,20 +68,19 @@ import numpy as np
 from .._deps import lazy
 from ..errors import FormationError
 from ..model import registry
-from .matrix import EPS, as_pairs, as_positions, orthonormal, rigidity_matrix, trivial_basis, trivial_motions
-from .spectrum import COMPLETE, STOPPED, ritz, smallest_singular
+from .matrix import EPS, as_pairs, as_positions, rigidity_matrix, trivial_basis, trivial_motions
+from .pinned import inverse_iteration, pinned_operator
+from .spectrum import COMPLETE, STOPPED, largest_singular, smallest_singular
 
 if TYPE_CHECKING:
     import numpy.typing as npt
     import scipy.linalg as linalg
     import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
 
     from ..model import Formation
 else:
     linalg = lazy("scipy.linalg")
     sp = lazy("scipy.sparse")
-    spla = lazy("scipy.sparse.linalg")
 
 __all__ = [
     "MarginResult",
@@ -85,12 +89,12 @@ __all__ = [
     "is_infinitesimally_rigid",
     "formation_margin",
     "margin_verdict",
-    "softest_modes",
+    "DENSE_COLUMNS",
 ]
 
-# Dense SVD up to this many columns (d * n): under a second on two cores; above
-# it the sparse path is faster and (see _smallest_singular) as accurate.
-_DENSE_COLUMNS = 1000
+#: Dense SVD up to this many columns (``d n``): under a second on two cores; above it
+#: the sparse path is faster and as accurate.
+DENSE_COLUMNS = 1000
 # Most flexes (or self-stresses) counted one by one in the sparse path.
 _MAX_NULL = 64
 
@@ -122,9 +126,10 @@ class MarginResult:
     rank_exact : bool
         True unless the sparse path met a framework with more than 64 singular
         values below about ``3e-7 sigma_max`` (so close to degenerate in so many
-        places that they cannot all be resolved cheaply). Then ``rank`` is an upper
-        bound (every null direction found is certain, some may be missed) and
-        ``margin``, if not 0, an upper bound of the true margin.
+        places that they cannot all be resolved cheaply), or an isostatic one of more
+        than 50,000 columns with a flex (the fast path counts the flexes it found, not
+        all). Then ``rank`` is an upper bound (every null direction found is certain,
+        some may be missed) and ``margin``, if not 0, an upper bound of the true margin.
     """
 
     margin: float
@@ -203,18 +208,6 @@ def _dense_singular_values(R: sp.csr_array) -> np.ndarray:
     return linalg.svd(tri, compute_uv=False, check_finite=False)
 
 
-def _sigma_max(R: sp.csr_array) -> float:
-    if R.shape[0] == 0 or R.nnz == 0:
-        return 0.0
-    A = R.T.tocsr() @ R
-    if A.shape[0] <= 2:
-        return math.sqrt(max(float(np.linalg.eigvalsh(A.toarray())[-1]), 0.0))
-    lam = spla.eigsh(
-        A, k=1, which="LA", tol=1e-8, ncv=min(A.shape[0], 20), v0=np.ones(A.shape[0]), return_eigenvectors=False
-    )
-    return math.sqrt(max(float(lam[0]), 0.0))
-
-
 @dataclass
 class _Numbers:
     """What one margin computation found (dense or sparse)."""
@@ -257,136 +250,54 @@ def _count_stresses(R: sp.csr_array, smax: float, tl: float) -> tuple[int, bool]
     return m - nulls_l, status_l == COMPLETE
 
 
-# Block of the pinned inverse iteration: the values wanted plus oversampling.
-_PINNED_WANT, _PINNED_EXTRA = 2, 4
+# Block of the pinned inverse iteration: the smallest value and oversampling (the margin
+# needs only the smallest; measured, a block of 4 settles it in 3-6 steps, like 6 did).
+_PINNED_WANT, _PINNED_EXTRA = 1, 3
 _PINNED_STEPS = 60
+_PINNED_PLAIN_STEPS = 8
 _PINNED_RTOL = 1e-10
+# Above this many columns a flex found by the pinned path is not counted by the shifted
+# path (minutes at 2 10^5 columns): the rank is then an upper bound (rank_exact False).
+_COUNT_FLEXES_UP_TO = 50_000
 
 
-def _pinned_smallest(R: sp.csr_array, T: np.ndarray) -> tuple[np.ndarray, bool] | None:
+def _pinned_smallest(
+    R: sp.csr_array, T: np.ndarray, pc: np.ndarray, e: np.ndarray, floor: float
+) -> tuple[np.ndarray, bool] | None:
     """Smallest singular values of a square-pinnable (isostatic) ``R`` on the complement
     of ``span(T)``, by inverse iteration with ``(R^T R)^+`` applied through one LU of the
-    square pinned matrix (module notes). Returns (ascending Ritz values, converged), or
-    None when the pinned matrix is numerically singular (not infinitesimally rigid)."""
-    apply = _pinned_operator(R, T)
+    square pinned matrix (:mod:`closeranks.rigidity.pinned`), stopping early at a value
+    ``<= floor`` (a flex). Returns (ascending Ritz values, converged), or None when the
+    pinned matrix is exactly singular."""
+    apply = pinned_operator(R, T, pc, e)
     if apply is None:
         return None
-    sig, _, converged = _inverse_iteration(
-        R, T, apply, _PINNED_WANT, _PINNED_WANT + _PINNED_EXTRA, _PINNED_RTOL, _PINNED_STEPS
-    )
+    block = _PINNED_WANT + _PINNED_EXTRA
+    sig, X, converged = inverse_iteration(R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_PLAIN_STEPS, floor)
+    if not converged and np.all(np.isfinite(sig)):
+        # Not settled in a few steps: the LU is not accurate enough (measured: 3D, 3 10^4
+        # vehicles, relative margin 6e-10); refined solves settle it.
+        apply.refine(2)
+        sig, X, converged = inverse_iteration(
+            R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_STEPS, floor, start=X
+        )
     if not np.all(np.isfinite(sig)):
         return None
     return sig, converged
 
 
-def softest_modes(positions: npt.ArrayLike, links: npt.ArrayLike, k: int = 6) -> tuple[np.ndarray, np.ndarray, float]:
-    """The ``k`` smallest non-trivial singular values of ``R(p)`` with their right
-    singular vectors (the softest motions), and ``sigma_max``.
-
-    Vectors are ``(d n, k)``, vehicle ``i`` owning rows ``d i .. d i + d - 1``, orthogonal
-    to the trivial motions. Dense SVD for ``d n <= 1000``; above, inverse iteration with
-    the pinned LU (isostatic) or the shifted normal matrix (redundant links), Ritz on
-    ``R``, to a relative accuracy of about 1e-6 (enough to rank candidate links; the
-    margin itself comes from :func:`rigidity_margin`).
-
-    Examples
-    --------
-    >>> sig, V, smax = softest_modes([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1], [1, 2], [2, 3], [3, 0]], k=1)
-    >>> float(sig[0]) < 1e-12, V.shape
-    (True, (8, 1))
-    """
-    p = as_positions(positions)
-    n, _d = p.shape
-    e = as_pairs(links, n, "links")
-    pc = p - p.mean(axis=0) if n else p
-    R = rigidity_matrix(pc, e).tocsr()
-    m, N = R.shape
-    T = trivial_basis(pc)
-    free = N - T.shape[1]
-    k = max(1, min(int(k), free))
-    if N <= _DENSE_COLUMNS:
-        # SVD of R on an orthonormal basis Q of the complement of the trivial motions.
-        Q = linalg.null_space(T.T) if T.shape[1] else np.eye(N)
-        _, s, Vt = np.linalg.svd(R.toarray() @ Q)
-        full = np.zeros(Q.shape[1])
-        full[: s.size] = s
-        order = np.argsort(full, kind="stable")[:k]
-        smax = float(linalg.norm(R.toarray(), 2)) if m else 0.0
-        return full[order], Q @ Vt[order].T, smax
-    smax = _sigma_max(R)
-    Rn = (R / smax).tocsr() if smax > 0 else R
-    apply = _pinned_operator(Rn, T) if m == free else None
-    if apply is None:
-        c = 1e-12
-        lu = spla.splu(
-            (Rn.T @ Rn + c * sp.identity(N, format="csr")).tocsc(),
-            permc_spec="MMD_AT_PLUS_A",
-            diag_pivot_thresh=1e-3,
-            options={"SymmetricMode": True},
-        )
-
-        def apply(Y: np.ndarray) -> np.ndarray:
-            Z = lu.solve(np.ascontiguousarray(Y - T @ (T.T @ Y)))
-            return Z - T @ (T.T @ Z)
-
-    sig, X, _ = _inverse_iteration(Rn, T, apply, k, k + 4, 1e-6, 40)
-    return sig[:k] * smax, X[:, :k], smax
-
-
-def _pinned_operator(R: sp.csr_array, T: np.ndarray):
-    """``y -> (R^T R)^+ y`` on the complement of ``span(T)`` through one LU of the square
-    pinned matrix of an isostatic ``R`` (module notes); None if it is singular."""
-    m, N = R.shape
-    t = T.shape[1]
-    piv = linalg.qr(T.T, pivoting=True, mode="r", check_finite=False)[1][:t]
-    pins = sp.csr_array((np.ones(t), (np.arange(t), piv)), shape=(t, N))
-    try:
-        lu = spla.splu(sp.vstack([R, pins], format="csc"), permc_spec="COLAMD")
-    except RuntimeError:  # an exactly singular pivot
-        return None
-
-    def apply(Y: np.ndarray) -> np.ndarray:
-        W = lu.solve(np.ascontiguousarray(Y - T @ (T.T @ Y)), trans="T")[:m]
-        Z = lu.solve(np.vstack([W, np.zeros((N - m, Y.shape[1]))]))
-        return Z - T @ (T.T @ Z)
-
-    return apply
-
-
-def _inverse_iteration(R, T, apply, want, block, rtol, steps):
-    """Block inverse iteration with ``apply ~ (R^T R)^+``, Rayleigh-Ritz on ``R``:
-    (ascending Ritz values, their vectors, converged)."""
-    N = R.shape[1]
-    rng = np.random.default_rng(20021210)  # fixed start: reproducible answers
-    X = rng.standard_normal((N, min(block, N - T.shape[1])))
-    X = orthonormal(X - T @ (T.T @ X))
-    prev = None
-    sig = np.zeros(0)
-    for _ in range(steps):
-        X = apply(X)
-        X = orthonormal(X - T @ (T.T @ X))
-        sig, X = ritz(R, X)
-        if not np.all(np.isfinite(sig)):
-            return sig, X, False
-        k = min(want, sig.size)
-        if prev is not None and np.all(np.abs(sig[:k] - prev) <= rtol * sig[:k]):
-            return sig, X, True
-        prev = sig[:k]
-    return sig, X, False
-
-
 def _sparse_numbers(
-    R: sp.csr_array, pc: np.ndarray, expected: int, t: int, tol: float | None, need_rank: bool
+    R: sp.csr_array, pc: np.ndarray, e: np.ndarray, expected: int, t: int, tol: float | None, need_rank: bool
 ) -> _Numbers | None:
     """The sparse path; None when ``need_rank`` is False and a flex was found."""
     m, N = R.shape
-    smax = _sigma_max(R)
+    smax = largest_singular(R)
     tl = _tolerance(tol, m, N, smax)
     T = trivial_basis(pc)
     gap = t - T.shape[1]  # > 0 only for degenerate positions (rotations act trivially)
     free = N - T.shape[1]
     if smax > 0.0 and gap == 0 and m == free and free > 0:
-        found = _pinned_smallest((R / smax).tocsr(), T)
+        found = _pinned_smallest((R / smax).tocsr(), T, pc, e, tl / smax)
         if found is not None:
             sig, converged = found
             margin = float(sig[0]) * smax
@@ -394,6 +305,11 @@ def _sparse_numbers(
             # tolerance unless the iteration settled.
             if margin > (tl if converged else 1e3 * tl):
                 return _Numbers(margin, expected, smax, tl, True)
+            if margin <= tl and not need_rank:
+                return None  # a flex, certain
+            if margin <= tl and N > _COUNT_FLEXES_UP_TO:
+                # Every value <= tl found is a flex: the rank is at most free - flexes.
+                return _Numbers(0.0, free - int(np.count_nonzero(sig * smax <= tl)), smax, tl, False)
     sig = np.zeros(0)
     rank, exact = -1, True
     if smax == 0.0:
@@ -444,8 +360,8 @@ def _margin_impl(
     # trivial basis of the sparse path) well conditioned far from the origin.
     pc = p - p.mean(axis=0) if n else p
     R = rigidity_matrix(pc, e)
-    dense = method == "dense" or (method == "auto" and N <= _DENSE_COLUMNS)
-    found = _dense_numbers(R, expected, tol) if dense else _sparse_numbers(R, pc, expected, t, tol, need_rank)
+    dense = method == "dense" or (method == "auto" and N <= DENSE_COLUMNS)
+    found = _dense_numbers(R, expected, tol) if dense else _sparse_numbers(R, pc, e, expected, t, tol, need_rank)
     if found is None:
         return None
     margin, smax = found.margin, found.smax

@@ -1,0 +1,297 @@
+"""The pseudo-inverse of the normal matrix of an isostatic framework through one sparse LU
+of its square pinned matrix, and block inverse iteration with it: the fast path of
+:mod:`closeranks.rigidity.margin`.
+
+An isostatic framework (``m = d n - d(d+1)/2`` links) has a square pinned matrix
+``M = [R; E]`` (``E`` pins ``d(d+1)/2`` coordinates, chosen by pivoted QR of the trivial
+basis ``T``), invertible exactly when the framework is infinitesimally rigid; for ``y``
+orthogonal to the trivial motions ``P M^-1 [(M^-T P y)_{1..m}; 0] = (R^T R)^+ y`` (``P``
+projects the trivial motions out). Its condition number is about ``1 / relative_margin``,
+not the square of it, so inverse iteration with it resolves singular values down to about
+``1e-13 sigma_max``. Links added to an isostatic base (stiffening) enter as a low-rank
+term (:class:`PinnedInverse`), so one LU serves a whole stiffening.
+
+Ordering
+--------
+What the LU costs is its fill. In 2D, SuperLU's COLAMD column ordering with partial
+pivoting is the best measured (default formation, ``n = 10^4``: 2.8e5 non-zeros in
+``L + U``, 0.15 s; geometric nested dissection 3.1e5, and its ordering costs more than
+the factorisation saves). In 3D COLAMD fills badly (9.0e6 non-zeros, 15 s on a loaded
+machine), and the positions give a better order: the rows are matched to the columns (a
+maximum bipartite matching, so that the diagonal is structurally non-zero), the vehicles
+are ordered by nested dissection along coordinate medians with minimum vertex covers as
+separators (:func:`nested_dissection`), and SuperLU keeps that order, preferring the
+diagonal pivot unless it is 100 times smaller than the column's largest
+(``diag_pivot_thresh=0.01``): 5.0e6 non-zeros, 2 s (with the smaller boundary as the
+separator instead of a cover: 5.9e6, 5 s; with threshold 0.1: 6.9e6; with 0.001 the
+iteration no longer settles). The inverse iteration checks its own result (Rayleigh-Ritz
+on ``R``): a pivoting too lax costs iterations, and if it does not settle, the shifted
+path of :mod:`closeranks.rigidity.margin` decides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .._deps import lazy
+from .matrix import orthonormal
+from .spectrum import ritz
+
+if TYPE_CHECKING:
+    import scipy.linalg as linalg
+    import scipy.sparse as sp
+    import scipy.sparse.csgraph as csgraph
+    import scipy.sparse.linalg as spla
+else:
+    linalg = lazy("scipy.linalg")
+    sp = lazy("scipy.sparse")
+    csgraph = lazy("scipy.sparse.csgraph")
+    spla = lazy("scipy.sparse.linalg")
+
+__all__ = ["Operator", "PinnedInverse", "inverse_iteration", "nested_dissection", "pinned_operator"]
+
+#: ``Y -> (R^T R)^+ Y`` for a block ``Y`` of column vectors.
+Operator = Callable[[np.ndarray], np.ndarray]
+
+# Parts of at most this many vehicles are not split further.
+_LEAF = 32
+# Diagonal pivots kept down to this fraction of the column's largest (3D ordering).
+_DIAG_PIVOT = 0.01
+
+
+def _cover(cut: sp.csr_array) -> tuple[np.ndarray, np.ndarray]:
+    """A minimum vertex cover of the bipartite graph ``cut`` (rows x columns), as two
+    masks: König's construction from a maximum matching (alternating paths from the
+    unmatched rows; the cover is the rows not reached and the columns reached)."""
+    rows, cols = cut.shape
+    col_of_row = csgraph.maximum_bipartite_matching(cut, perm_type="column")
+    matched = col_of_row >= 0
+    row_of_col = np.full(cols, -1)
+    row_of_col[col_of_row[matched]] = np.flatnonzero(matched)
+    in_z = ~matched
+    reached = np.zeros(cols, bool)
+    frontier = in_z.copy()
+    transposed = cut.T.tocsr()
+    while frontier.any():
+        new = (transposed @ frontier.astype(float) > 0) & ~reached
+        reached |= new
+        frontier = np.zeros(rows, bool)
+        frontier[row_of_col[new]] = True  # a reached column is matched (the matching is maximum)
+        frontier &= ~in_z
+        in_z |= frontier
+    return ~in_z, reached
+
+
+def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
+    """An elimination order of the vehicles by geometric nested dissection.
+
+    Each part is split at the median of its widest coordinate; a smallest set of
+    vehicles meeting every link between the two halves (a minimum vertex cover of those
+    links, thinner than either half's boundary when links reach past their nearest
+    neighbours) is the separator, ordered after both halves, which are ordered the same
+    way down to parts of 32 vehicles.
+
+    Examples
+    --------
+    >>> pos = np.array([[x, 0.0] for x in range(80)])
+    >>> order = nested_dissection(pos, np.array([[i, i + 1] for i in range(79)]))
+    >>> sorted(order.tolist()) == list(range(80)), int(order[-1]) in (39, 40)
+    (True, True)
+    """
+    n = positions.shape[0]
+    ends = np.concatenate([links[:, 0], links[:, 1]])
+    adj = sp.csr_array((np.ones(ends.size), (ends, np.concatenate([links[:, 1], links[:, 0]]))), shape=(n, n))
+    order: list[np.ndarray] = []
+    stack = [np.arange(n)]
+    # Iterative, emitting in reverse (separator, second half, first half), reversed at the end.
+    while stack:
+        part = stack.pop()
+        if part.size <= _LEAF:
+            order.append(part)
+            continue
+        p = positions[part]
+        axis = int(np.argmax(p.max(axis=0) - p.min(axis=0)))
+        split = np.argpartition(p[:, axis], part.size // 2)
+        low, high = part[split[: part.size // 2]], part[split[part.size // 2 :]]
+        in_low, in_high = _cover(adj[low][:, high].tocsr())
+        order.append(np.concatenate([low[in_low], high[in_high]]))
+        stack.extend([low[~in_low], high[~in_high]])
+    return np.concatenate(order[::-1]) if order else np.zeros(0, np.int64)
+
+
+class _PinnedLU:
+    """LU of ``M[rows][:, cols]``; solves with ``M`` or ``M^T``, with ``refine`` steps of
+    iterative refinement (residual from ``M`` itself) each."""
+
+    def __init__(self, M: sp.csr_array, rows: np.ndarray, cols: np.ndarray, **options: object) -> None:
+        self.lu = spla.splu(M[rows][:, cols].tocsc(), **options)
+        self.M, self.Mt = M, M.T.tocsr()
+        self.rows, self.cols = rows, cols
+        self.refine = 0
+
+    def _once(self, b: np.ndarray) -> np.ndarray:
+        x = np.empty_like(b)
+        x[self.cols] = self.lu.solve(np.ascontiguousarray(b[self.rows]))
+        return x
+
+    def _once_transposed(self, c: np.ndarray) -> np.ndarray:
+        y = np.empty_like(c)
+        y[self.rows] = self.lu.solve(np.ascontiguousarray(c[self.cols]), trans="T")
+        return y
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = self._once(b)
+        for _ in range(self.refine):
+            x += self._once(b - self.M @ x)
+        return x
+
+    def solve_transposed(self, c: np.ndarray) -> np.ndarray:
+        y = self._once_transposed(c)
+        for _ in range(self.refine):
+            y += self._once_transposed(c - self.Mt @ y)
+        return y
+
+
+def _factor(M: sp.csr_array, positions: np.ndarray, links: np.ndarray) -> _PinnedLU:
+    """The LU of the square pinned matrix in the order of the module notes (may raise
+    RuntimeError on an exactly singular pivot)."""
+    N, d = M.shape[0], positions.shape[1]
+    identity = np.arange(N)
+    if d < 3:
+        return _PinnedLU(M, identity, identity, permc_spec="COLAMD")
+    matched = csgraph.maximum_bipartite_matching(M, perm_type="row")
+    if np.any(matched < 0):
+        raise RuntimeError("structurally singular")
+    cols = (d * nested_dissection(positions, links)[:, None] + np.arange(d)).ravel()
+    return _PinnedLU(
+        M,
+        matched[cols],
+        cols,
+        permc_spec="NATURAL",
+        diag_pivot_thresh=_DIAG_PIVOT,
+        options={"SymmetricMode": True},
+    )
+
+
+class PinnedInverse:
+    """``Y -> (R^T R)^+ Y`` on the complement of the trivial motions, for ``R = [R0; A]``:
+    an isostatic ``R0`` through one LU of its square pinned matrix, and rows ``A`` added
+    later (links added to the isostatic base) as a low-rank term (module notes).
+
+    With ``K = P M^-1 [I; 0]`` (so ``(R0^T R0)^+ = K K^T``) and ``A K = U S V^T``,
+    ``(R0^T R0 + A^T A)^+ = K (I - V diag(s^2 / (1 + s^2)) V^T) K^T``: every factor in
+    it is bounded, and one LU serves every round of stiffening.
+    """
+
+    def __init__(self, lu: _PinnedLU, T: np.ndarray, m: int) -> None:
+        self.lu, self.T, self.m = lu, T, m
+        self.N = T.shape[0]
+        self.KtA = np.zeros((m, 0))  # K^T A^T of the rows added so far
+        self.V, self.damp = np.zeros((m, 0)), np.zeros(0)
+
+    def refine(self, steps: int) -> None:
+        """Solve with ``steps`` steps of iterative refinement from now on: for an LU whose
+        lax pivoting (3D order) lost the accuracy the iteration needs."""
+        self.lu.refine = steps
+
+    def _kt(self, Y: np.ndarray) -> np.ndarray:
+        return self.lu.solve_transposed(Y - self.T @ (self.T.T @ Y))[: self.m]
+
+    def add_rows(self, A: sp.csr_array) -> None:
+        """Take rows ``A`` (in the scale of ``R0``) into the operator."""
+        self.KtA = np.hstack([self.KtA, self._kt(A.T.toarray())])
+        V, s, _ = linalg.svd(self.KtA, full_matrices=False, check_finite=False)
+        self.V, self.damp = V, s**2 / (1.0 + s**2)
+
+    def __call__(self, Y: np.ndarray) -> np.ndarray:
+        W = self._kt(Y)
+        W = W - self.V @ (self.damp[:, None] * (self.V.T @ W))
+        Z = self.lu.solve(np.vstack([W, np.zeros((self.N - self.m, Y.shape[1]))]))
+        return Z - self.T @ (self.T.T @ Z)
+
+
+def pinned_operator(R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links: np.ndarray) -> PinnedInverse | None:
+    """``Y -> (R^T R)^+ Y`` on the complement of ``span(T)`` through one LU of the square
+    pinned matrix of an isostatic ``R`` (module notes); None if it is singular.
+
+    ``R`` is the rigidity matrix of ``links`` at the centred ``positions`` (any scale),
+    ``T`` the orthonormal trivial basis. Rows added later
+    (:meth:`PinnedInverse.add_rows`) keep the same LU.
+
+    Examples
+    --------
+    >>> from closeranks.rigidity.matrix import rigidity_matrix, trivial_basis
+    >>> pos = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]) - 0.5
+    >>> links = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2]])
+    >>> R, T = rigidity_matrix(pos, links), trivial_basis(pos)
+    >>> y = np.linalg.qr(np.hstack([T, np.ones((8, 2))]))[0][:, 3:]  # off the trivial motions
+    >>> inv = pinned_operator(R, T, pos, links)
+    >>> bool(np.allclose(inv(y), np.linalg.pinv((R.T @ R).toarray()) @ y))
+    True
+    >>> inv.add_rows(rigidity_matrix(pos, [[1, 3]]))  # the other diagonal
+    >>> R2 = rigidity_matrix(pos, [[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
+    >>> bool(np.allclose(inv(y), np.linalg.pinv((R2.T @ R2).toarray()) @ y))
+    True
+    """
+    m, N = R.shape
+    t = T.shape[1]
+    piv = linalg.qr(T.T, pivoting=True, mode="r", check_finite=False)[1][:t]
+    pins = sp.csr_array((np.ones(t), (np.arange(t), piv)), shape=(t, N))
+    try:
+        lu = _factor(sp.vstack([R, pins], format="csr"), positions, links)
+    except RuntimeError:  # an exactly singular pivot
+        return None
+    return PinnedInverse(lu, T, m)
+
+
+def inverse_iteration(
+    R: sp.csr_array,
+    T: np.ndarray,
+    apply: Operator,
+    want: int,
+    block: int,
+    rtol: float,
+    steps: int,
+    floor: float = -1.0,
+    start: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Block inverse iteration with ``apply ~ (R^T R)^+``, Rayleigh-Ritz on ``R``:
+    (ascending Ritz values, their vectors, converged). It stops when the ``want``
+    smallest values settle to ``rtol``, or as soon as the smallest is at or below
+    ``floor`` (a Ritz value is an upper bound: that is a flex found). ``start``: vectors
+    to begin with (the rest of the block random).
+
+    Examples
+    --------
+    >>> from closeranks.rigidity.matrix import rigidity_matrix, trivial_basis
+    >>> pos = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.8]]) - [0.5, 0.8 / 3]
+    >>> links = np.array([[0, 1], [1, 2], [0, 2]])
+    >>> R, T = rigidity_matrix(pos, links), trivial_basis(pos)
+    >>> sig, _, ok = inverse_iteration(R, T, pinned_operator(R, T, pos, links), 1, 3, 1e-12, 10)
+    >>> ok, round(float(sig[0]), 3)
+    (True, 1.172)
+    """
+    N = R.shape[1]
+    rng = np.random.default_rng(20021210)  # fixed start: reproducible answers
+    X = rng.standard_normal((N, min(block, N - T.shape[1])))
+    if start is not None:
+        X[:, : start.shape[1]] = start[:, : X.shape[1]]
+    X = orthonormal(X - T @ (T.T @ X))
+    prev = None
+    sig = np.zeros(0)
+    for _ in range(steps):
+        X = apply(X)
+        X = orthonormal(X - T @ (T.T @ X))
+        sig, X = ritz(R, X)
+        if not np.all(np.isfinite(sig)):
+            return sig, X, False
+        if sig[0] <= floor:
+            return sig, X, True
+        k = min(want, sig.size)
+        if prev is not None and np.all(np.abs(sig[:k] - prev) <= rtol * sig[:k]):
+            return sig, X, True
+        prev = sig[:k]
+    return sig, X, False
