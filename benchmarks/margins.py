@@ -7,6 +7,7 @@ Usage::
     python benchmarks/margins.py                  # margins table + fitted exponents + plot
     python benchmarks/margins.py --repairs        # stiffest vs shortest after losses
     python benchmarks/margins.py --quick          # small sizes only, no plot
+    python benchmarks/margins.py --family conditioned   # only the matching families, no plot
 
 Margins: ``f.rigidity_margin().relative_margin`` (margin / sigma_max at the positions),
 geometric mean over seeds 1-3 of the positive ones (0 when all three are flexible at
@@ -36,8 +37,8 @@ from closeranks.simulation import lattice_formation
 Family = Callable[[int, int], cr.Formation]
 
 
-def _delaunay(kind: str, dim: int) -> Family:
-    return lambda n, seed: cr.delaunay_formation(np.random.default_rng(seed).random((n, dim)), kind=kind)
+def _delaunay(kind: str, dim: int, method: str = "greedy") -> Family:
+    return lambda n, seed: cr.delaunay_formation(np.random.default_rng(seed).random((n, dim)), kind=kind, method=method)
 
 
 FAMILIES: dict[str, tuple[int, Family]] = {
@@ -45,12 +46,14 @@ FAMILIES: dict[str, tuple[int, Family]] = {
     "henneberg 2D conditioned=False": (2, lambda n, s: cr.henneberg(n, seed=s, conditioned=False, history=False)),
     "lattice 2D (triangular)": (2, lambda n, s: lattice_formation(n, seed=s)),
     "minimal-delaunay-edge 2D": (2, _delaunay("minimal-delaunay-edge", 2)),
+    "minimal-delaunay-edge 2D conditioned": (2, _delaunay("minimal-delaunay-edge", 2, "conditioned")),
     "minimal-delaunay-triangulation 2D": (2, _delaunay("minimal-delaunay-triangulation", 2)),
     "delaunay-triangulation 2D": (2, _delaunay("delaunay-triangulation", 2)),
     "henneberg 3D (default, conditioned)": (3, lambda n, s: cr.henneberg(n, 3, seed=s, history=False)),
     "henneberg 3D conditioned=False": (3, lambda n, s: cr.henneberg(n, 3, seed=s, conditioned=False, history=False)),
     "lattice 3D (FCC)": (3, lambda n, s: lattice_formation(n, 3, seed=s)),
     "minimal-delaunay-edge 3D": (3, _delaunay("minimal-delaunay-edge", 3)),
+    "minimal-delaunay-edge 3D conditioned": (3, _delaunay("minimal-delaunay-edge", 3, "conditioned")),
 }
 SEEDS = (1, 2, 3)
 
@@ -61,9 +64,11 @@ def _gmean(values: list[float]) -> float:
     return float(math.exp(np.mean(np.log(positive)))) if positive else 0.0
 
 
-def margins(quick: bool) -> dict[str, dict[int, float]]:
+def margins(quick: bool, family: str | None = None) -> dict[str, dict[int, float]]:
     out: dict[str, dict[int, float]] = {}
     for name, (dim, make) in FAMILIES.items():
+        if family is not None and family not in name:
+            continue
         sizes = (100, 300) if quick else ((100, 300, 1000, 3000) if dim == 2 else (100, 300, 1000))
         out[name] = {n: _gmean([make(n, s).rigidity_margin().relative_margin for s in SEEDS]) for n in sizes}
         row = "  ".join(f"{v:.1e}" for v in out[name].values())
@@ -132,12 +137,13 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true")
     p.add_argument("--repairs", action="store_true")
+    p.add_argument("--family", default=None, help="only the families whose name contains this (no plot)")
     args = p.parse_args()
     if args.repairs:
         repairs()
         return
-    data = margins(args.quick)
-    if not args.quick:
+    data = margins(args.quick, args.family)
+    if not args.quick and args.family is None:
         plot(data, Path(__file__).resolve().parent.parent / "docs" / "images" / "margins.png")
 
 

@@ -183,6 +183,50 @@ def test_incremental_is_no_shorter_than_greedy(dim, n):
     assert total_length(greedy) <= total_length(inc) + 1e-12
 
 
+@pytest.mark.parametrize("dim,n,seed", [(2, 200, 1), (3, 80, 2), pytest.param(3, 200, 3, marks=pytest.mark.slow)])
+def test_conditioned_is_isostatic_and_of_delaunay_edges(dim, n, seed):
+    # Vertex additions only (Henneberg type I): isostatic by construction (Henneberg
+    # 1911; Tay & Whiteley 1985), re-checked here by an independent exact rank.
+    pts = points(n, dim, seed)
+    f = cr.delaunay_formation(pts, kind="minimal-delaunay-edge", method="conditioned")
+    assert f.n_links == dim * n - dim * (dim + 1) // 2
+    assert f.is_isostatic() and is_isostatic_independently(f)
+    info = f.meta["construction"]
+    assert info["method"] == "conditioned" and f.kind == "minimal-delaunay-edge"
+    others = index_links(f) - scipy_edges(pts)
+    assert info["non_delaunay_links"] == len(others) <= dim * info["non_delaunay_additions"]
+    if dim == 2:
+        # In 2D some unplaced vehicle always has two placed Delaunay neighbours: around
+        # a placed vehicle with placed and unplaced neighbours, some triangle of its fan
+        # has one of each.
+        assert info["non_delaunay_additions"] == 0 == len(others)
+    assert 0 < info["min_attachment_score"] <= 1
+    assert 0 < info["closed_attachments"] <= n - dim - 1
+    again = cr.delaunay_formation(pts, kind="minimal-delaunay-edge", method="conditioned")
+    assert link_set(again) == link_set(f)  # deterministic
+
+
+@pytest.mark.parametrize("dim,n,losses", [(2, 60, 20), (3, 40, 8)])
+def test_conditioned_losses_keep_the_kind(dim, n, losses):
+    f = cr.delaunay_formation(points(n, dim, 5), kind="minimal-delaunay-edge", method="conditioned")
+    rng = np.random.default_rng(6)
+    kept = 0
+    for _ in range(losses):
+        v = f.vehicles[int(rng.integers(f.n_vehicles))]
+        k = f.degree(v)
+        before = f.copy()
+        r = f.lose(v)
+        check_common(before, f, r)
+        assert len(r.added) == k - dim and r.isostatic and is_isostatic_independently(f)
+        dt = live_delaunay(f)
+        if r.delaunay:
+            kept += 1
+            assert all(frozenset(e) in dt for e in r.added)
+        else:
+            assert "Delaunay" in r.delaunay_reason
+    assert kept >= losses // 2
+
+
 # ----------------------------------------------------------------------------- minimal triangulation
 def every_link_in_a_triangle(f):
     return all(set(f.neighbours(a)) & set(f.neighbours(b)) for a, b in f.links)
@@ -406,6 +450,8 @@ def test_nearly_collinear_never_leaks_a_qhull_error():
         ({"kind": "voronoi"}, "unknown Delaunay kind"),
         ({"kind": "minimal-delaunay-edge", "method": "fast"}, "unknown method"),
         ({"kind": "delaunay-triangulation", "method": "incremental"}, "minimal-delaunay-edge"),
+        ({"kind": "minimal-delaunay-edge", "method": "Conditioned"}, "unknown method"),
+        ({"kind": "minimal-delaunay-triangulation", "method": "conditioned"}, "minimal-delaunay-edge"),
     ],
 )
 def test_bad_arguments(kwargs, words):
@@ -491,6 +537,27 @@ def test_cli_generate_check_lose(method, dim, tmp_path, capsys):
         assert link_set(g) == live_delaunay(g)
     else:
         assert g.is_isostatic()
+
+
+def test_cli_generate_conditioned_minimal_delaunay_edge(tmp_path, capsys):
+    out = tmp_path / "f.json"
+    argv = ["generate", "--method", "minimal-delaunay-edge", "--dim", "3", "--n", "40", "--seed", "2"]
+    assert main([*argv, "--delaunay-method", "conditioned", "-o", str(out)]) == 0
+    f = cr.Formation.load(out)
+    assert f.is_isostatic() and f.meta["construction"]["method"] == "conditioned"
+    expected = cr.delaunay_formation(
+        np.random.default_rng(2).random((40, 3)), kind="minimal-delaunay-edge", method="conditioned"
+    )
+    assert link_set(f) == link_set(expected)
+    capsys.readouterr()
+    for bad in (["--method", "henneberg"], ["--method", "delaunay-triangulation"]):
+        assert main(["generate", "--n", "20", *bad, "--delaunay-method", "conditioned"]) == 2
+        err = capsys.readouterr().err
+        assert (
+            "--delaunay-method applies to --method minimal-delaunay-edge" in err and len(err.strip().splitlines()) == 1
+        )
+    assert main([*argv, "--delaunay-method", "fastest"]) == 2
+    assert "invalid choice" in capsys.readouterr().err
 
 
 def test_cli_refuses_degenerate_requests(capsys):

@@ -129,6 +129,30 @@ def test_henneberg_3d_at_1000_vehicles_within_10x_of_the_fcc_lattice():
         assert _relative(cr.henneberg(1000, 3, seed=seed)) >= goal
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("dim", [2, 3])
+def test_conditioned_minimal_delaunay_edge_within_10x_of_the_lattice(dim):
+    # The well-conditioned variant of the minimal Delaunay edge formation, at 1,000
+    # vehicles, seeds 1-3, against the lattice formation of the same n and seed
+    # (triangular in 2D, face-centred cubic in 3D). Measured: 2D 5.7e-5, 1.3e-5, 5.0e-5
+    # against the lattice's 3.9e-5, 3.1e-5, 1.1e-4 (at least 0.4x); 3D 3.5e-4, 6.0e-4,
+    # 4.5e-4 against 3.8e-6, 7.1e-6, 5.6e-7 (84x and more). The minimum-length one
+    # (method="greedy") is about 1.5e-7 in 2D and flexible at its positions in 3D.
+    for seed in (1, 2, 3):
+        goal = _relative(lattice_formation(1000, dim, seed=seed)) / 10
+        pts = np.random.default_rng(seed).random((1000, dim))
+        f = cr.delaunay_formation(pts, kind="minimal-delaunay-edge", method="conditioned")
+        assert f.is_isostatic() and _relative(f) >= goal, seed
+
+
+def test_conditioned_minimal_delaunay_edge_beats_the_minimum_length_one():
+    for dim, n in ((2, 300), (3, 150)):
+        pts = np.random.default_rng(4).random((n, dim))
+        good = cr.delaunay_formation(pts, kind="minimal-delaunay-edge", method="conditioned")
+        short = cr.delaunay_formation(pts, kind="minimal-delaunay-edge")
+        assert _relative(good) > 10 * _relative(short)
+
+
 def test_conditioned_choice_beats_the_nearest_vehicles():
     for seed in (1, 2):
         good = cr.henneberg(300, seed=seed)

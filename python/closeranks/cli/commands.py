@@ -56,7 +56,9 @@ def _gen_delaunay(kind: str) -> Callable[[argparse.Namespace], Formation]:
     """A Delaunay formation of ``kind`` on --n random points in the unit square (cube)."""
 
     def generate(args: argparse.Namespace) -> Formation:
-        return random_delaunay_formation(args.n, args.dim, kind, seed=args.seed)
+        return random_delaunay_formation(
+            args.n, args.dim, kind, seed=args.seed, method=args.delaunay_method or "greedy"
+        )
 
     return generate
 
@@ -151,6 +153,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise UsageError(f"generate: --n must be a positive integer of at most {MAX_GENERATE}, got {args.n}")
     if args.seed is not None and not 0 <= args.seed < 2**64:
         raise UsageError(f"generate: --seed must be an integer from 0 to 2**64 - 1, got {args.seed}")
+    if args.delaunay_method is not None and args.method != MINIMAL_DELAUNAY_EDGE:
+        raise UsageError(f"generate: --delaunay-method applies to --method {MINIMAL_DELAUNAY_EDGE} only")
     f = GENERATORS[args.method](args)
     if args.directed:
         f.orient()

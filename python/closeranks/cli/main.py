@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from .._core import __version__
+from ..constructions.delaunay import DELAUNAY_METHODS
 from ..errors import FormationError
 from ..io.fileformat import MAX_FILE_SIZE
 from ..simulation import MAX_STEPS
@@ -78,6 +79,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="henneberg (default) or a Delaunay kind",
     )
     c.add_argument("--seed", type=int, default=None)
+    c.add_argument(
+        "--delaunay-method",
+        choices=DELAUNAY_METHODS,
+        default=None,
+        help="minimal-delaunay-edge: greedy (minimum total length, default), incremental (the paper's "
+        "construction) or conditioned (well conditioned at the positions)",
+    )
     c.add_argument("--split-probability", type=float, default=0.3, help="Henneberg: probability of a link split")
     c.add_argument(
         "--uniform", action="store_true", help="Henneberg: uniform random choices instead of nearest vehicles"
