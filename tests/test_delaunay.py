@@ -19,7 +19,7 @@ from scipy.spatial import Delaunay
 
 import closeranks as cr
 from closeranks.cli import main
-from closeranks.constructions import qhull, triangulation
+from closeranks.constructions import conditioned, qhull, triangulation
 from closeranks.model import kinds
 from closeranks.verify import is_isostatic_independently, rank_mod_p, relative_rows, valid_repairs
 
@@ -204,6 +204,21 @@ def test_conditioned_is_isostatic_and_of_delaunay_edges(dim, n, seed):
     assert 0 < info["closed_attachments"] <= n - dim - 1
     again = cr.delaunay_formation(pts, kind="minimal-delaunay-edge", method="conditioned")
     assert link_set(again) == link_set(f)  # deterministic
+
+
+def test_conditioned_falls_back_to_the_nearest_placed_vehicles():
+    # A vehicle offered a single Delaunay edge cannot be added along Delaunay edges:
+    # it is linked to its 3 nearest placed vehicles instead, and counted.
+    pts = points(30, 3, 7)
+    tri = Delaunay(pts)
+    dt = qhull.simplex_edges(tri.simplices)
+    far = int(np.argmax(np.linalg.norm(pts - np.median(pts, axis=0), axis=1)))
+    at_far = np.flatnonzero((dt == far).any(axis=1))
+    dt = np.delete(dt, at_far[1:], axis=0)
+    links, info = conditioned.conditioned_edge_formation(pts, tri.simplices, dt)
+    assert info["non_delaunay_additions"] >= 1
+    f = cr.Formation(pts, links)
+    assert f.is_isostatic() and is_isostatic_independently(f) and f.degree(far) >= 3
 
 
 @pytest.mark.parametrize("dim,n,losses", [(2, 60, 20), (3, 40, 8)])

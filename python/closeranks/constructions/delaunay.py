@@ -94,10 +94,13 @@ def delaunay_formation(
         links to vehicles already placed (a vertex addition, so none is implicit), then
         flips that exchange a link for a shorter nearby Delaunay edge while the
         formation stays isostatic. ``"conditioned"``: vertex additions along Delaunay
-        edges chosen to keep the formation well conditioned at its positions, from a
-        well-shaped simplex near the centre, best first: each new vehicle linked to the
-        ``d`` placed Delaunay neighbours whose directions from it are farthest from
-        collinear (2D) or coplanar (3D), preferring ones linked to each other. Not of
+        edges chosen to keep the formation well conditioned at its positions: from a
+        well-shaped simplex near the centre, each new vehicle linked to the ``d`` placed
+        Delaunay neighbours whose directions from it are farthest from collinear (2D)
+        or coplanar (3D), preferring ones linked to each other; vehicles with a good
+        enough attachment are added nearest to the start first (compact growth), the
+        others wait for more placed neighbours
+        (:mod:`closeranks.constructions.conditioned`). Not of
         minimum length (about 30% longer), but far stiffer where it stands: relative
         margin at 1,000 random points 1.3e-5..5.7e-5 in 2D (the minimum-length one
         1.5e-7) and 3.5e-4..6.0e-4 in 3D (flexible at its positions).
