@@ -599,3 +599,9 @@ def test_random_point_sets(seed, n, dim, pick):
         before = m.copy()
         r = m.lose(v)
         assert m.is_isostatic() and len(r.added) == before.degree(v) - dim
+    c = cr.delaunay_formation(pts, kind="minimal-delaunay-edge", method="conditioned")
+    assert c.is_isostatic() and len(index_links(c) - scipy_edges(pts)) == c.meta["construction"]["non_delaunay_links"]
+    if n > dim + 1:
+        degree = c.degree(v)
+        r = c.lose(v)
+        assert c.is_isostatic() and len(r.added) == degree - dim
