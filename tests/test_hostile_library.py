@@ -12,6 +12,7 @@ import math
 import os
 import pickle
 import re
+import signal
 import subprocess
 import sys
 import threading
@@ -404,12 +405,6 @@ def test_guide_states_the_thread_safety_rule() -> None:
         assert word in section, f"the Safety section does not mention {word!r}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the binding releases the GIL while it holds &mut Framework (rank, dof, ...): "
-    "a second thread's call is refused with RuntimeError 'Already mutably borrowed'; the Rust side "
-    "should serialise calls (a Mutex inside Framework) -- remove this mark then",
-)
 @pytest.mark.parametrize("dim", [2, 3])
 def test_concurrent_readers(dim: int) -> None:
     """Several threads reading one formation at once (no writer) all see the same
@@ -464,6 +459,24 @@ def test_copies_work_in_parallel_threads(dim: int) -> None:
     for t in threads:
         t.join()
     assert errors == [] and results == [expected] * 4
+
+
+def test_a_signal_handler_calling_the_busy_formation_is_refused_not_deadlocked() -> None:
+    """Long work holds the formation's lock without the GIL and polls for signals; a
+    handler run by that poll which calls the same formation gets RuntimeError (waiting
+    for the lock its own thread holds would hang), and the formation stays usable."""
+    f = cr.henneberg(2000, dim=3, seed=7, history=False)
+    _, pos, links = f.to_arrays()
+    g = cr.Formation(pos, links)  # 3D rank not computed yet: the elimination runs in g.rank()
+    old = signal.signal(signal.SIGALRM, lambda signum, frame: g.n_links)
+    signal.setitimer(signal.ITIMER_REAL, 0.001, 0.001)
+    try:
+        with pytest.raises(RuntimeError, match="from within a call on it in the same thread"):
+            g.rank()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert g.rank() == f.rank() and g.n_links == f.n_links
 
 
 # ---------------------------------------------------------------------- property tests

@@ -16,8 +16,8 @@ use pyo3::types::PyDict;
 
 use crate::{array1, detached, pairs, pairs_array, to_py, Framework};
 
-fn instance(fw: &Framework) -> PyResult<Instance> {
-    let f = &fw.inner;
+fn instance(py: Python<'_>, fw: &Framework) -> PyResult<Instance> {
+    let f = fw.lock(py)?;
     Instance::new(
         f.dim(),
         f.coords(),
@@ -93,8 +93,7 @@ fn global_rigidity<'py>(
     method: &str,
     seed: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let g = instance(&fw)?;
-    drop(fw);
+    let g = instance(py, &fw)?;
     let combinatorial = choice(
         "method",
         method,
@@ -119,8 +118,7 @@ fn vertex_safety<'py>(
     seed: u64,
 ) -> PyResult<SafetyResult<'py>> {
     let m = self::method(method)?;
-    let g = instance(&fw)?;
-    drop(fw);
+    let g = instance(py, &fw)?;
     let s = detached(py, |stop| redundancy::vertex_safety(&g, m, seed, stop))?;
     safety_result(py, &s)
 }
@@ -135,8 +133,7 @@ fn link_safety<'py>(
     method: &str,
 ) -> PyResult<SafetyResult<'py>> {
     let m = self::method(method)?;
-    let g = instance(&fw)?;
-    drop(fw);
+    let g = instance(py, &fw)?;
     let s = detached(py, |stop| redundancy::link_safety(&g, m, stop))?;
     safety_result(py, &s)
 }
@@ -160,8 +157,7 @@ fn redundantly_rigid<'py>(
         &[("vertex", Kind::Vertex), ("link", Kind::Link)],
     )?;
     let m = self::method(method)?;
-    let g = instance(&fw)?;
-    drop(fw);
+    let g = instance(py, &fw)?;
     let r = detached(py, |stop| {
         redundancy::redundantly_rigid(&g, k, kind, m, seed, stop)
     })?;
@@ -204,8 +200,7 @@ fn rigid_components<'py>(
             ("closure", Semantics::Closure),
         ],
     )?;
-    let g = instance(&fw)?;
-    drop(fw);
+    let g = instance(py, &fw)?;
     let c = detached(py, |stop| components::rigid_components(&g, sem, seed, stop))?;
     let sets = c
         .sets
@@ -291,8 +286,7 @@ fn vehicle_loss_map<'py>(
     let v: Vec<u32> = vehicles.as_array().to_vec();
     let lists = split_lists(&candidates, &offsets, v.len())?;
     let pts: Option<Vec<f64>> = positions.map(|p| p.as_array().iter().copied().collect());
-    let inner = fw.inner.clone();
-    drop(fw);
+    let inner = fw.lock(py)?.clone();
     let recs = detached(py, |stop| {
         robustness::vehicle_loss_map(&inner, &v, &lists, oracle, pts.as_deref(), stop)
     })?;
@@ -310,8 +304,7 @@ fn link_loss_map<'py>(
 ) -> PyResult<MapResult<'py>> {
     let l = pairs(&links)?;
     let lists = split_lists(&candidates, &offsets, l.len())?;
-    let inner = fw.inner.clone();
-    drop(fw);
+    let inner = fw.lock(py)?.clone();
     let recs = detached(py, |stop| {
         robustness::link_loss_map(&inner, &l, &lists, stop)
     })?;
