@@ -20,6 +20,7 @@ pub mod motions;
 pub mod operations;
 pub mod order;
 pub mod pebble;
+mod pebbling;
 pub mod redundancy;
 pub mod robustness;
 pub mod stress;

@@ -13,10 +13,11 @@
 //!   candidate is certainly independent, a refused one wrongly refused with probability
 //!   at most `d n / p`.
 //! - [`greedy_extension_2d`] (the plane, exact): a (2,3) pebble game of its own on K then
-//!   C, with *rigid-component labels*: when the test of (u, v) fails, the maximal rigid
-//!   component containing u and v is found (the slots that reach no free pebble besides
-//!   the three held on u and v) and labelled; it stays rigid as links are added, so a
-//!   later candidate whose ends carry the same label is dependent without a search.
+//!   C (the pebbles and searches of `crate::pebbling`), with *rigid-component labels*:
+//!   when the test of (u, v) fails, the maximal rigid component containing u and v is
+//!   found (the slots that reach no free pebble besides the three held on u and v) and
+//!   labelled; it stays rigid as links are added, so a later candidate whose ends carry
+//!   the same label is dependent without a search.
 //!   Exact (labels only ever reject implied pairs), O(1) per filtered candidate.
 //! - [`body_greedy`] (any dimension, rigid parts): when every part is rigid, a link
 //!   between two parts acts on their relative rigid motions only, by the Plücker
@@ -30,6 +31,7 @@ use crate::field;
 use crate::generic::{check_edge, n_slots, rigidity_rows};
 use crate::interrupt::Interrupt;
 use crate::memory::{filled, with_capacity};
+use crate::pebbling::{Adjacency, Marks, Pebbling, NONE};
 
 /// What a greedy over candidates found.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -82,184 +84,63 @@ pub fn greedy_extension(
     })
 }
 
-const NONE: u32 = u32::MAX;
-
 /// A (2,3) pebble game on slots with rigid-component labels, for one greedy run.
 struct Plane {
-    /// Heads of the independent links covered by this slot's two pebbles.
-    out: Vec<[u32; 2]>,
-    free: Vec<u8>,
+    pebbles: Pebbling,
     /// Independent links at each slot (both directions), for growing components.
-    adj: Vec<Vec<u32>>,
-    seen: Vec<u32>,
-    parent: Vec<u32>,
-    stamp: u32,
-    queue: Vec<u32>,
+    adj: Links,
     /// Label of the last rigid component found through each slot (NONE: none yet).
     block: Vec<u32>,
     blocks: u32,
-    /// Classification while growing component `blocks`: `mark == blocks + 1` means
-    /// decided, `inside` says how.
-    mark: Vec<u32>,
-    inside: Vec<bool>,
+    /// Classification while growing component `blocks` (round `blocks + 1`).
+    marks: Marks,
     rank: usize,
+}
+
+/// The independent links of a [`Plane`], per slot: the graph its components grow in.
+struct Links(Vec<Vec<u32>>);
+
+impl Adjacency for Links {
+    fn degree(&self, v: u32) -> usize {
+        self.0[v as usize].len()
+    }
+    fn neighbors(&self, v: u32) -> impl Iterator<Item = u32> + '_ {
+        self.0[v as usize].iter().copied()
+    }
 }
 
 impl Plane {
     fn new(n: usize) -> Result<Self> {
         let mut adj = with_capacity(n)?;
         adj.resize_with(n, Vec::new);
+        let mut pebbles = Pebbling::default();
+        pebbles.add_slots(n)?;
         Ok(Plane {
-            out: filled(n, [NONE, NONE])?,
-            free: filled(n, 2u8)?,
-            adj,
-            seen: filled(n, 0u32)?,
-            parent: filled(n, NONE)?,
-            stamp: 0,
-            queue: Vec::new(),
+            pebbles,
+            adj: Links(adj),
             block: filled(n, NONE)?,
             blocks: 0,
-            mark: filled(n, 0u32)?,
-            inside: filled(n, false)?,
+            marks: Marks::new(n)?,
             rank: 0,
         })
     }
 
-    fn next_stamp(&mut self) -> u32 {
-        self.stamp = self.stamp.wrapping_add(1);
-        if self.stamp == 0 {
-            self.seen.iter_mut().for_each(|s| *s = 0);
-            self.stamp = 1;
-        }
-        self.stamp
-    }
-
-    /// Brings one free pebble to `start` along covered links, never through `pin`.
-    fn gather(&mut self, start: u32, pin: u32) -> bool {
-        let s = self.next_stamp();
-        self.seen[start as usize] = s;
-        self.seen[pin as usize] = s;
-        self.queue.clear();
-        self.queue.push(start);
-        let mut head = 0;
-        while head < self.queue.len() {
-            let x = self.queue[head];
-            head += 1;
-            for k in 0..2 {
-                let y = self.out[x as usize][k];
-                if y == NONE || self.seen[y as usize] == s {
-                    continue;
-                }
-                self.seen[y as usize] = s;
-                self.parent[y as usize] = x;
-                if self.free[y as usize] > 0 {
-                    self.reverse(start, y);
-                    return true;
-                }
-                self.queue.push(y);
-            }
-        }
-        false
-    }
-
-    /// Turns the links of the search path start -> ... -> found around, which moves a
-    /// free pebble from `found` to `start`.
-    fn reverse(&mut self, start: u32, found: u32) {
-        self.free[found as usize] -= 1;
-        let mut cur = found;
-        while cur != start {
-            let p = self.parent[cur as usize];
-            let out_p = &mut self.out[p as usize];
-            let k = usize::from(out_p[0] != cur);
-            out_p[k] = NONE;
-            let out_c = &mut self.out[cur as usize];
-            let j = usize::from(out_c[0] != NONE);
-            out_c[j] = p;
-            cur = p;
-        }
-        self.free[start as usize] += 1;
-    }
-
-    /// Can `w` reach a free pebble other than those held on `u`, `v`? Moves nothing.
-    /// Decided slots (`mark == round`) answer at once. On `false`, `queue` holds every
-    /// slot reached, none of which reaches a free pebble either.
-    fn reaches_pebble(&mut self, w: u32, u: u32, v: u32, round: u32) -> bool {
-        if self.free[w as usize] > 0 {
-            return true;
-        }
-        let s = self.next_stamp();
-        for x in [u, v, w] {
-            self.seen[x as usize] = s;
-        }
-        self.queue.clear();
-        self.queue.push(w);
-        let mut head = 0;
-        while head < self.queue.len() {
-            let x = self.queue[head];
-            head += 1;
-            for k in 0..2 {
-                let y = self.out[x as usize][k];
-                if y == NONE || self.seen[y as usize] == s {
-                    continue;
-                }
-                self.seen[y as usize] = s;
-                if self.mark[y as usize] == round {
-                    if self.inside[y as usize] {
-                        continue;
-                    }
-                    return true;
-                }
-                if self.free[y as usize] > 0 {
-                    return true;
-                }
-                self.queue.push(y);
-            }
-        }
-        false
-    }
-
     /// After a failed test of (u, v), with three free pebbles held on u and v: labels
-    /// the maximal rigid component containing u and v, the slots that reach no other
-    /// free pebble (Lee & Streinu's component detection), grown through links from u, v.
+    /// the maximal rigid component containing u and v (Lee & Streinu's component
+    /// detection, grown through the independent links from u, v).
     fn label_component(&mut self, u: u32, v: u32) {
         let id = self.blocks;
         self.blocks += 1;
         if self.blocks == NONE {
-            // labels and marks run out after 2^32 components: forget them all
+            // labels and rounds run out after 2^32 components: forget them all
             self.block.iter_mut().for_each(|b| *b = NONE);
-            self.mark.iter_mut().for_each(|m| *m = 0);
+            self.marks.clear();
             self.blocks = 1;
             return;
         }
-        let round = id + 1;
-        let mut comp = vec![u, v];
-        for x in [u, v] {
-            self.mark[x as usize] = round;
-            self.inside[x as usize] = true;
-        }
-        let mut head = 0;
-        while head < comp.len() {
-            let x = comp[head];
-            head += 1;
-            for i in 0..self.adj[x as usize].len() {
-                let w = self.adj[x as usize][i];
-                if self.mark[w as usize] == round {
-                    continue;
-                }
-                if self.reaches_pebble(w, u, v, round) {
-                    self.mark[w as usize] = round;
-                    self.inside[w as usize] = false;
-                } else {
-                    for &y in &self.queue {
-                        if self.mark[y as usize] != round {
-                            self.mark[y as usize] = round;
-                            self.inside[y as usize] = true;
-                            comp.push(y);
-                        }
-                    }
-                }
-            }
-        }
+        let comp = self
+            .pebbles
+            .grow_component(&self.adj, u, v, id + 1, &mut self.marks);
         for &x in &comp {
             self.block[x as usize] = id;
         }
@@ -272,30 +153,19 @@ impl Plane {
         if bu != NONE && bu == bv {
             return false;
         }
-        // Two on u if it can (never taking v's), then v up to four in all (u's kept);
-        // a failure leaves three on u and v, as component detection wants.
-        while self.free[u as usize] < 2 {
-            if !self.gather(u, v) {
-                break;
-            }
+        // A failure leaves three on u and v, as component detection wants.
+        if self.pebbles.gather(u, v, 4) {
+            return true;
         }
-        while self.free[u as usize] + self.free[v as usize] < 4 {
-            if !self.gather(v, u) {
-                self.label_component(u, v);
-                return false;
-            }
-        }
-        true
+        self.label_component(u, v);
+        false
     }
 
     /// Covers the independent link (u, v) with a free pebble of u.
     fn insert(&mut self, u: u32, v: u32) {
-        let out_u = &mut self.out[u as usize];
-        let j = usize::from(out_u[0] != NONE);
-        out_u[j] = v;
-        self.free[u as usize] -= 1;
-        self.adj[u as usize].push(v);
-        self.adj[v as usize].push(u);
+        self.pebbles.cover(u, v);
+        self.adj.0[u as usize].push(v);
+        self.adj.0[v as usize].push(u);
         self.rank += 1;
     }
 
@@ -303,11 +173,11 @@ impl Plane {
         // A link at a slot with at most one independent link lies in no circuit (every
         // slot of a plane rigidity circuit has degree >= 3 in it): no search needed.
         // That slot covers it: it has a free pebble.
-        if self.adj[u as usize].len() <= 1 {
+        if self.adj.degree(u) <= 1 {
             self.insert(u, v);
             return true;
         }
-        if self.adj[v as usize].len() <= 1 {
+        if self.adj.degree(v) <= 1 {
             self.insert(v, u);
             return true;
         }

@@ -10,22 +10,16 @@
 //! edges, independent and redundant) is the caller's, read through [`Adjacency`]
 //! (a [`Graph`] is one). The caller validates edges against its graph; the game checks
 //! only that endpoints are live. Vertices are `u32` slots: a removed vertex leaves a
-//! dead slot and the other slots never move.
+//! dead slot and the other slots never move. The pebbles, their directions and the
+//! search live in `crate::pebbling`, shared with the greedy of [`crate::operations`].
 
 use std::collections::HashMap;
 
 use crate::error::{CoreError, Result};
 use crate::graph::{edge_key, Graph};
 use crate::interrupt::Interrupt;
-use crate::memory::{check_slots, grow};
-
-const NONE: u32 = u32::MAX;
-
-/// The undirected graph of a pebble game, in the game's vertex numbering.
-pub trait Adjacency {
-    fn degree(&self, v: u32) -> usize;
-    fn neighbors(&self, v: u32) -> impl Iterator<Item = u32> + '_;
-}
+pub use crate::pebbling::Adjacency;
+use crate::pebbling::{Marks, Pebbling, Visit, NONE};
 
 impl Adjacency for Graph {
     fn degree(&self, v: u32) -> usize {
@@ -36,57 +30,16 @@ impl Adjacency for Graph {
     }
 }
 
-/// How a breadth-first search treats a vertex it sees for the first time.
-enum Visit {
-    /// Not entered (its out-edges are not followed).
-    Skip,
-    /// Queued: its out-edges will be followed.
-    Enter,
-    /// The search ends here.
-    Stop,
-}
-
-/// Outcome of a search.
-enum Search {
-    /// Stopped at this vertex.
-    Stopped(u32),
-    Exhausted,
-    OutOfBudget,
-}
-
 #[derive(Clone, Debug, Default)]
 pub struct PebbleGame {
-    /// Per-slot state in one record, so a search step touches one cache line.
-    nodes: Vec<Node>,
+    /// Pebbles, directions and the search (`crate::pebbling`).
+    pebbles: Pebbling,
     n_alive: usize,
     n_independent: usize,
     total_free: usize,
     redundant: Vec<(u32, u32)>,
     redundant_pos: HashMap<(u32, u32), usize>,
-    // Search buffers, reused so that a search costs only what it visits.
-    stamp: u32,
-    queue: Vec<u32>,
 }
-
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    /// Heads of the independent edges leaving this slot (`NONE` marks an empty place).
-    out: [u32; 2],
-    /// Search stamp and the predecessor on the search tree.
-    seen: u32,
-    parent: u32,
-    /// Free pebbles (0 for dead slots).
-    free: u8,
-    alive: bool,
-}
-
-const NEW_NODE: Node = Node {
-    out: [NONE, NONE],
-    seen: 0,
-    parent: NONE,
-    free: 2,
-    alive: true,
-};
 
 impl PebbleGame {
     pub fn new() -> Self {
@@ -95,9 +48,8 @@ impl PebbleGame {
 
     /// Adds `count` isolated vertices with two pebbles each; returns the slot of the first.
     pub fn add_vertices(&mut self, count: usize) -> Result<u32> {
-        let first = self.nodes.len();
-        check_slots(first, count)?;
-        grow(&mut self.nodes, count, NEW_NODE)?;
+        let first = self.pebbles.n_slots();
+        self.pebbles.add_slots(count)?;
         self.n_alive += count;
         self.total_free += 2 * count;
         Ok(first as u32)
@@ -105,15 +57,11 @@ impl PebbleGame {
 
     /// Reserves room for `count` more vertices (so that adding them cannot fail).
     pub fn reserve_vertices(&mut self, count: usize) -> Result<()> {
-        crate::memory::reserve(&mut self.nodes, count)
-    }
-
-    fn is_alive(&self, v: u32) -> bool {
-        self.nodes.get(v as usize).is_some_and(|x| x.alive)
+        self.pebbles.reserve_slots(count)
     }
 
     fn check_vertex(&self, v: u32) -> Result<()> {
-        if self.is_alive(v) {
+        if self.pebbles.is_alive(v) {
             Ok(())
         } else {
             Err(CoreError::NoSuchVertex(v))
@@ -127,128 +75,6 @@ impl PebbleGame {
             return Err(CoreError::SelfLoop(u));
         }
         Ok(())
-    }
-
-    fn next_stamp(&mut self) -> u32 {
-        if self.stamp == u32::MAX {
-            self.nodes.iter_mut().for_each(|x| x.seen = 0);
-            self.stamp = 0;
-        }
-        self.stamp += 1;
-        self.stamp
-    }
-
-    /// The one breadth-first search of the game, along the pebble directions from
-    /// `starts`, never entering `blocked`. Each vertex seen for the first time gets its
-    /// search-tree parent and is judged by `visit`. Charges one unit of `budget` per
-    /// vertex expanded. Afterwards `self.queue` holds the starts and the entered vertices.
-    fn bfs(
-        &mut self,
-        starts: &[u32],
-        blocked: &[u32],
-        budget: &mut usize,
-        mut visit: impl FnMut(u32, &Node) -> Visit,
-    ) -> Search {
-        let s = self.next_stamp();
-        for &b in blocked.iter().chain(starts) {
-            self.nodes[b as usize].seen = s;
-        }
-        self.queue.clear();
-        for &x in starts {
-            self.nodes[x as usize].parent = NONE;
-            self.queue.push(x);
-        }
-        let mut head = 0;
-        while head < self.queue.len() {
-            if *budget == 0 {
-                return Search::OutOfBudget;
-            }
-            *budget -= 1;
-            let x = self.queue[head];
-            head += 1;
-            for k in 0..2 {
-                let y = self.nodes[x as usize].out[k];
-                if y == NONE || self.nodes[y as usize].seen == s {
-                    continue;
-                }
-                let node = &mut self.nodes[y as usize];
-                node.seen = s;
-                node.parent = x;
-                match visit(y, node) {
-                    Visit::Skip => {}
-                    Visit::Enter => self.queue.push(y),
-                    Visit::Stop => return Search::Stopped(y),
-                }
-            }
-        }
-        Search::Exhausted
-    }
-
-    /// Brings one free pebble to `from` along a directed path that avoids `blocked`
-    /// (breadth first, so the reversed path is short), within `budget`.
-    fn find_pebble(&mut self, from: u32, blocked: u32, budget: &mut usize) -> Search {
-        let found = self.bfs(&[from], &[blocked], budget, |_, y| {
-            if y.free > 0 {
-                Visit::Stop
-            } else {
-                Visit::Enter
-            }
-        });
-        if let Search::Stopped(y) = found {
-            self.reverse_path(from, y);
-        }
-        found
-    }
-
-    /// Moves a free pebble of `to` back to `from` by reversing the parent path.
-    fn reverse_path(&mut self, from: u32, to: u32) {
-        self.nodes[to as usize].free -= 1;
-        let mut c = to;
-        while c != from {
-            let p = self.nodes[c as usize].parent;
-            let op = &mut self.nodes[p as usize].out;
-            if op[0] == c {
-                op[0] = NONE;
-            } else {
-                op[1] = NONE;
-            }
-            let oc = &mut self.nodes[c as usize].out;
-            if oc[0] == NONE {
-                oc[0] = p;
-            } else {
-                oc[1] = p;
-            }
-            c = p;
-        }
-        self.nodes[from as usize].free += 1;
-    }
-
-    /// Tries to hold `need` (3 or 4) free pebbles on {u, v}; true on success. On
-    /// failure as many as possible are held and no other free pebble is reachable.
-    fn gather(&mut self, u: u32, v: u32, need: u8) -> bool {
-        let mut unlimited = usize::MAX;
-        self.gather_limited(u, v, need, &mut unlimited) == Some(true)
-    }
-
-    /// [`gather`](Self::gather) within a budget of visited vertices: `None` if the
-    /// budget ran out first (the pebbles moved so far stay valid).
-    fn gather_limited(&mut self, u: u32, v: u32, need: u8, budget: &mut usize) -> Option<bool> {
-        let (ui, vi) = (u as usize, v as usize);
-        while self.nodes[ui].free < 2 && self.nodes[ui].free + self.nodes[vi].free < need {
-            match self.find_pebble(u, v, budget) {
-                Search::Stopped(_) => {}
-                Search::Exhausted => break,
-                Search::OutOfBudget => return None,
-            }
-        }
-        while self.nodes[ui].free + self.nodes[vi].free < need {
-            match self.find_pebble(v, u, budget) {
-                Search::Stopped(_) => {}
-                Search::Exhausted => return Some(false),
-                Search::OutOfBudget => return None,
-            }
-        }
-        Some(true)
     }
 
     /// A non-edge (u, v) at a vertex of degree at most 1 lies in no circuit once added,
@@ -280,7 +106,7 @@ impl PebbleGame {
                     Some(true)
                 } else {
                     let mut budget = limit;
-                    self.gather_limited(a, b, 4, &mut budget)
+                    self.pebbles.gather_limited(a, b, 4, &mut budget)
                 };
                 match verdict {
                     Some(true) => return Ok(Some(open[i])),
@@ -299,43 +125,25 @@ impl PebbleGame {
     /// pebbles were gathered on {u, v} just before, or one end had degree at most 1.
     fn insert_independent(&mut self, u: u32, v: u32) {
         // Prefer the endpoint with more pebbles so the other keeps its own.
-        let (t, h) = if self.nodes[u as usize].free >= self.nodes[v as usize].free {
+        let (t, h) = if self.pebbles.free(u) >= self.pebbles.free(v) {
             (u, v)
         } else {
             (v, u)
         };
-        self.nodes[t as usize].free -= 1;
-        let o = &mut self.nodes[t as usize].out;
-        if o[0] == NONE {
-            o[0] = h;
-        } else {
-            o[1] = h;
-        }
+        self.pebbles.cover(t, h);
         self.total_free -= 1;
         self.n_independent += 1;
     }
 
     /// Drops the directed edge between u and v if there is one; true if it was there.
     fn remove_independent(&mut self, u: u32, v: u32) -> bool {
-        for (t, h) in [(u, v), (v, u)] {
-            let Some(node) = self.nodes.get_mut(t as usize) else {
-                continue;
-            };
-            let o = &mut node.out;
-            let k = if o[0] == h {
-                0
-            } else if o[1] == h {
-                1
-            } else {
-                continue;
-            };
-            o[k] = NONE;
-            node.free += 1;
+        if self.pebbles.uncover(u, v) || self.pebbles.uncover(v, u) {
             self.total_free += 1;
             self.n_independent -= 1;
-            return true;
+            true
+        } else {
+            false
         }
-        false
     }
 
     fn push_redundant(&mut self, u: u32, v: u32) {
@@ -386,24 +194,24 @@ impl PebbleGame {
             let (a, b) = self.redundant[i];
             if found.as_ref().is_some_and(|(_, m)| m.share_one(a, b)) {
                 i += 1;
-            } else if self.gather(a, b, 4) {
+            } else if self.pebbles.gather(a, b, 4) {
                 self.remove_redundant_at(i);
                 self.insert_independent(a, b);
                 if stop_after_one {
                     return;
                 }
             } else {
-                let n = self.nodes.len();
-                let (marks, member) = found.get_or_insert_with(|| {
-                    let marks = Marks {
-                        inside: vec![0; n],
-                        outside: vec![0; n],
-                    };
-                    (marks, Membership::new(n))
-                });
-                rounds += 1;
-                let members = self.grow_component(g, a, b, rounds, marks);
-                member.record(&members, rounds - 1);
+                if found.is_none() {
+                    // The labels only save searches: without memory for them, every
+                    // redundant edge is tested.
+                    let n = self.pebbles.n_slots();
+                    found = Marks::new(n).ok().map(|m| (m, Membership::new(n)));
+                }
+                if let Some((marks, member)) = found.as_mut() {
+                    rounds += 1;
+                    let members = self.pebbles.grow_component(g, a, b, rounds, marks);
+                    member.record(&members, rounds - 1);
+                }
                 i += 1;
             }
         }
@@ -420,10 +228,7 @@ impl PebbleGame {
                 lost_independent |= self.remove_independent(v, w);
             }
         }
-        let node = &mut self.nodes[v as usize];
-        node.alive = false;
-        self.total_free -= node.free as usize;
-        node.free = 0;
+        self.total_free -= self.pebbles.kill(v) as usize;
         self.n_alive -= 1;
         // Independent edges minus the star of v, extended greedily by the remaining
         // redundant edges, is a basis of what is left: one pass promotes them all.
@@ -436,18 +241,12 @@ impl PebbleGame {
     /// Brings back a vertex removed by [`remove_vertex`](Self::remove_vertex), with two
     /// free pebbles and no edges (add them back with [`add_edge`](Self::add_edge)).
     pub fn restore_vertex(&mut self, v: u32) -> Result<()> {
-        match self.nodes.get_mut(v as usize) {
-            Some(node) if !node.alive => {
-                *node = Node {
-                    seen: node.seen,
-                    ..NEW_NODE
-                };
-                self.n_alive += 1;
-                self.total_free += 2;
-                Ok(())
-            }
-            _ => Err(CoreError::Invalid(format!("slot {v} cannot be restored"))),
+        if !self.pebbles.revive(v) {
+            return Err(CoreError::Invalid(format!("slot {v} cannot be restored")));
         }
+        self.n_alive += 1;
+        self.total_free += 2;
+        Ok(())
     }
 
     /// Records the new edge (u, v), which `g` must already hold (besides at least the
@@ -456,7 +255,7 @@ impl PebbleGame {
     pub fn add_edge(&mut self, g: &impl Adjacency, u: u32, v: u32) -> Result<bool> {
         self.check_pair(u, v)?;
         // `g` holds (u, v): a degree of at most 2 there is at most 1 before it.
-        let independent = g.degree(u) <= 2 || g.degree(v) <= 2 || self.gather(u, v, 4);
+        let independent = g.degree(u) <= 2 || g.degree(v) <= 2 || self.pebbles.gather(u, v, 4);
         if independent {
             self.insert_independent(u, v);
         } else {
@@ -496,7 +295,7 @@ impl PebbleGame {
     /// rank? May reorient pebbles; never changes the edge set.
     pub fn is_independent(&mut self, g: &impl Adjacency, u: u32, v: u32) -> Result<bool> {
         self.check_pair(u, v)?;
-        Ok(Self::obviously_independent(g, u, v) || self.gather(u, v, 4))
+        Ok(Self::obviously_independent(g, u, v) || self.pebbles.gather(u, v, 4))
     }
 
     /// Number of independent edges (the rank of the rigidity matroid on the edges).
@@ -517,26 +316,6 @@ impl PebbleGame {
         self.n_independent + self.redundant.len()
     }
 
-    /// Does a free pebble lie within reach of `w` (not through the pinned `u`, `v`)?
-    /// Vertices marked `inside` (round `r`) reach none; vertices marked `outside`
-    /// reach one. On failure the newly visited vertices are left in `self.queue`.
-    fn reaches_pebble(&mut self, w: u32, pinned: [u32; 2], r: u32, marks: &Marks) -> bool {
-        if self.nodes[w as usize].free > 0 {
-            return true;
-        }
-        let mut unlimited = usize::MAX;
-        let found = self.bfs(&[w], &pinned, &mut unlimited, |y, node| {
-            if marks.inside[y as usize] == r {
-                Visit::Skip
-            } else if marks.outside[y as usize] == r || node.free > 0 {
-                Visit::Stop
-            } else {
-                Visit::Enter
-            }
-        });
-        matches!(found, Search::Stopped(_))
-    }
-
     /// Vertex sets (sorted) of the maximal rigid subgraphs with at least one edge,
     /// sorted. Every edge lies in exactly one of them. May reorient pebbles.
     pub fn rigid_components(
@@ -544,11 +323,8 @@ impl PebbleGame {
         g: &impl Adjacency,
         stop: &Interrupt,
     ) -> Result<Vec<Vec<u32>>> {
-        let n = self.nodes.len();
-        let mut marks = Marks {
-            inside: vec![0; n],
-            outside: vec![0; n],
-        };
+        let n = self.pebbles.n_slots();
+        let mut marks = Marks::new(n)?;
         let mut member = Membership::new(n);
         let mut comps: Vec<Vec<u32>> = Vec::new();
         for u in 0..n as u32 {
@@ -558,51 +334,14 @@ impl PebbleGame {
                 }
                 stop.check()?;
                 let r = comps.len() as u32 + 1;
-                let members = self.grow_component(g, u, v, r, &mut marks);
+                let mut members = self.pebbles.grow_component(g, u, v, r, &mut marks);
+                members.sort_unstable();
                 member.record(&members, r - 1);
                 comps.push(members);
             }
         }
         comps.sort_unstable();
         Ok(comps)
-    }
-
-    /// The rigid component (sorted) of the edge (u, v), found as round `r`: with three
-    /// pebbles pinned on u and v, a neighbour joins when no free pebble is within its
-    /// reach, and everything the failed search saw joins with it.
-    fn grow_component(
-        &mut self,
-        g: &impl Adjacency,
-        u: u32,
-        v: u32,
-        r: u32,
-        marks: &mut Marks,
-    ) -> Vec<u32> {
-        // Three pebbles on an existing edge can always be gathered.
-        self.gather(u, v, 3);
-        marks.inside[u as usize] = r;
-        marks.inside[v as usize] = r;
-        let mut members = vec![u, v];
-        let mut frontier = vec![u, v];
-        while let Some(x) = frontier.pop() {
-            for y in g.neighbors(x) {
-                if marks.inside[y as usize] == r || marks.outside[y as usize] == r {
-                    continue;
-                }
-                if self.reaches_pebble(y, [u, v], r, marks) {
-                    marks.outside[y as usize] = r;
-                } else {
-                    // Everything the failed search saw spans a tight set with u, v.
-                    for &z in &self.queue {
-                        marks.inside[z as usize] = r;
-                        members.push(z);
-                        frontier.push(z);
-                    }
-                }
-            }
-        }
-        members.sort_unstable();
-        members
     }
 
     /// Edges that lie in some rigidity circuit (removing one keeps the rank), as
@@ -613,13 +352,14 @@ impl PebbleGame {
             stop.check()?;
             let (a, b) = self.redundant[i];
             out.push((a, b));
-            self.gather(a, b, 3);
+            self.pebbles.gather(a, b, 3);
             // The vertices reachable from {a, b} form the minimal tight set containing
             // both; its independent edges and (a, b) are the fundamental circuit.
             let mut unlimited = usize::MAX;
-            self.bfs(&[a, b], &[], &mut unlimited, |_, _| Visit::Enter);
-            for &x in &self.queue {
-                let o = self.nodes[x as usize].out;
+            self.pebbles
+                .bfs(&[a, b], &[], &mut unlimited, |_, _| Visit::Enter);
+            for &x in self.pebbles.queued() {
+                let o = self.pebbles.out(x);
                 out.extend(o.iter().filter(|&&y| y != NONE).map(|&y| edge_key(x, y)));
             }
         }
@@ -627,12 +367,6 @@ impl PebbleGame {
         out.dedup();
         Ok(out)
     }
-}
-
-/// Round marks of the rigid-component search.
-struct Marks {
-    inside: Vec<u32>,
-    outside: Vec<u32>,
 }
 
 /// Component ids of each vertex: the first inline, any further ones in a map (a vertex
