@@ -11,7 +11,7 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import NoReturn, Protocol
 
 from .._core import __version__
 from ..constructions.delaunay import DELAUNAY_METHODS
@@ -36,6 +36,14 @@ from .stiffen import add_command as add_stiffen_command
 __all__ = ["main", "build_parser"]
 
 
+class _Subcommand(Protocol):
+    """How the per-command builders below add their subparser."""
+
+    def __call__(
+        self, name: str, help: str, aliases: Sequence[str] = (), reads: bool = True
+    ) -> argparse.ArgumentParser: ...
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, no usage dump
         raise UsageError(f"{self.prog}: {message}")
@@ -50,6 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
 
     def command(name: str, help: str, aliases: Sequence[str] = (), reads: bool = True) -> argparse.ArgumentParser:
+        """A subcommand with ``--json`` (and ``--max-input-size`` when it reads a file)."""
         c = sub.add_parser(name, help=help, description=help, aliases=list(aliases))
         c.add_argument("--json", action="store_true", help="print one JSON object instead of text")
         if reads:
@@ -62,12 +71,28 @@ def build_parser() -> argparse.ArgumentParser:
             )
         return c
 
+    _add_demo(command)
+    _add_generate(command)
+    _add_check(command)
+    add_commands(command)
+    _add_plot(command)
+    _add_simulate(command)
+    add_robustness_command(command)
+    add_stiffen_command(command)
+    return p
+
+
+def _add_demo(command: _Subcommand) -> None:
+    """``closeranks demo`` and its arguments."""
     c = command(
         "demo", "the main job on a built-in example: build, lose vehicles, close ranks, verify, report", reads=False
     )
     c.add_argument("-o", "--output", default="closeranks-demo", help="report folder (default ./closeranks-demo)")
     c.set_defaults(func=cmd_demo)
 
+
+def _add_generate(command: _Subcommand) -> None:
+    """``closeranks generate`` and its arguments."""
     c = command("generate", "generate a new formation", reads=False)
     c.add_argument("--dim", type=int, choices=(2, 3), default=2)
     c.add_argument("--n", type=int, required=True, help="number of vehicles")
@@ -104,6 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", default=None, help="formation file to write (default: print it)")
     c.set_defaults(func=cmd_generate)
 
+
+def _add_check(command: _Subcommand) -> None:
+    """``closeranks check`` and its arguments."""
     c = command("check", "rigidity of a formation file", reads=True)
     c.add_argument("file")
     c.add_argument(
@@ -116,8 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.set_defaults(func=cmd_check)
 
-    add_commands(command)
 
+def _add_plot(command: _Subcommand) -> None:
+    """``closeranks plot`` and its arguments."""
     c = command(
         "plot", "a picture of a formation (PNG or SVG by suffix); with --before, what a repair changed", reads=True
     )
@@ -132,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     labels.add_argument("--no-labels", action="store_true", help="never label vehicles")
     c.set_defaults(func=cmd_plot)
 
+
+def _add_simulate(command: _Subcommand) -> None:
+    """``closeranks simulate`` and its arguments."""
     c = command(
         "simulate",
         "formation control with vehicle losses, with and without closing ranks: plots, animation",
@@ -172,10 +204,6 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--no-animation", action="store_true", help="skip the GIF/MP4")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.set_defaults(func=cmd_simulate)
-
-    add_robustness_command(command)
-    add_stiffen_command(command)
-    return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
