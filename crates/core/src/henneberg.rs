@@ -296,7 +296,6 @@ impl Builder {
         let dim = self.dim;
         let at = |v: u32| &points[v as usize * dim..(v as usize + 1) * dim];
         let pw = at(w);
-        let k = best.len();
         // Difference vectors w - v in units of the spacing.
         let diff: Vec<[f64; 3]> = best
             .iter()
@@ -308,57 +307,12 @@ impl Builder {
                 r
             })
             .collect();
-        let linked = |a: usize, b: usize| self.edge_id(best[a].1, best[b].1).is_some();
-        let mut add: ([usize; 3], f64) = ([0, 1, 2], -1.0);
-        for_subsets(k, dim, |c| {
-            let mut score = smallest_singular(&c.iter().map(|&i| diff[i]).collect::<Vec<_>>(), dim);
-            let closed = (0..dim).all(|a| (a + 1..dim).all(|b| linked(c[a], c[b])));
-            if !closed {
-                score *= 0.5;
-            }
-            if score > add.1 {
-                add.0[..dim].copy_from_slice(c);
-                add.1 = score;
-            }
-        });
-        let mut split_at: Option<(usize, usize, [usize; 2], f64)> = None;
-        if split {
-            for j in 1..k {
-                for i in 0..j {
-                    if !linked(i, j) {
-                        continue;
-                    }
-                    let (px, py) = (at(best[i].1), at(best[j].1));
-                    let mut u = [0.0; 3];
-                    for a in 0..dim {
-                        u[a] = py[a] - px[a];
-                    }
-                    let u = unit(u);
-                    let (ux, uy) = (unit(diff[i]), unit(diff[j]));
-                    let straight = dot(ux, u).abs().min(dot(uy, u).abs());
-                    let others: Vec<usize> = (0..k).filter(|&z| z != i && z != j).collect();
-                    for_subsets(others.len(), dim - 1, |c| {
-                        let c: Vec<usize> = c.iter().map(|&z| others[z]).collect();
-                        let lateral = lateral_support(
-                            &c.iter().map(|&z| unit(diff[z])).collect::<Vec<_>>(),
-                            u,
-                            dim,
-                        );
-                        let shortest = [i, j]
-                            .iter()
-                            .chain(c.iter())
-                            .map(|&z| norm(diff[z]))
-                            .fold(f64::INFINITY, f64::min);
-                        let score = straight * lateral * shortest.min(1.0);
-                        if split_at.is_none_or(|s| score > s.3) {
-                            let mut cc = [0usize; 2];
-                            cc[..c.len()].copy_from_slice(&c);
-                            split_at = Some((i, j, cc, score));
-                        }
-                    });
-                }
-            }
-        }
+        let add = self.best_addition(&diff, best);
+        let split_at = if split {
+            self.best_split(points, &diff, best)
+        } else {
+            None
+        };
         match split_at {
             Some((i, j, c, score)) if score >= split_ratio(dim) * add.1 => {
                 let (x, y) = (best[i].1, best[j].1);
@@ -373,6 +327,77 @@ impl Builder {
                 None
             }
         }
+    }
+
+    /// The best-conditioned vertex addition among `best` (`diff`: their difference
+    /// vectors from the new vertex): the `dim` indices and their score.
+    fn best_addition(&self, diff: &[[f64; 3]], best: &[(f64, u32)]) -> ([usize; 3], f64) {
+        let dim = self.dim;
+        let linked = |a: usize, b: usize| self.edge_id(best[a].1, best[b].1).is_some();
+        let mut add: ([usize; 3], f64) = ([0, 1, 2], -1.0);
+        for_subsets(best.len(), dim, |c| {
+            let mut score = smallest_singular(&c.iter().map(|&i| diff[i]).collect::<Vec<_>>(), dim);
+            let closed = (0..dim).all(|a| (a + 1..dim).all(|b| linked(c[a], c[b])));
+            if !closed {
+                score *= 0.5;
+            }
+            if score > add.1 {
+                add.0[..dim].copy_from_slice(c);
+                add.1 = score;
+            }
+        });
+        add
+    }
+
+    /// The best split among `best`: the linked pair (i, j) the new vertex lies along,
+    /// the `dim - 1` others that hold it across, and the score.
+    fn best_split(
+        &self,
+        points: &[f64],
+        diff: &[[f64; 3]],
+        best: &[(f64, u32)],
+    ) -> Option<(usize, usize, [usize; 2], f64)> {
+        let dim = self.dim;
+        let at = |v: u32| &points[v as usize * dim..(v as usize + 1) * dim];
+        let linked = |a: usize, b: usize| self.edge_id(best[a].1, best[b].1).is_some();
+        let k = best.len();
+        let mut split_at: Option<(usize, usize, [usize; 2], f64)> = None;
+        for j in 1..k {
+            for i in 0..j {
+                if !linked(i, j) {
+                    continue;
+                }
+                let (px, py) = (at(best[i].1), at(best[j].1));
+                let mut u = [0.0; 3];
+                for a in 0..dim {
+                    u[a] = py[a] - px[a];
+                }
+                let u = unit(u);
+                let (ux, uy) = (unit(diff[i]), unit(diff[j]));
+                let straight = dot(ux, u).abs().min(dot(uy, u).abs());
+                let others: Vec<usize> = (0..k).filter(|&z| z != i && z != j).collect();
+                for_subsets(others.len(), dim - 1, |c| {
+                    let c: Vec<usize> = c.iter().map(|&z| others[z]).collect();
+                    let lateral = lateral_support(
+                        &c.iter().map(|&z| unit(diff[z])).collect::<Vec<_>>(),
+                        u,
+                        dim,
+                    );
+                    let shortest = [i, j]
+                        .iter()
+                        .chain(c.iter())
+                        .map(|&z| norm(diff[z]))
+                        .fold(f64::INFINITY, f64::min);
+                    let score = straight * lateral * shortest.min(1.0);
+                    if split_at.is_none_or(|s| score > s.3) {
+                        let mut cc = [0usize; 2];
+                        cc[..c.len()].copy_from_slice(&c);
+                        split_at = Some((i, j, cc, score));
+                    }
+                });
+            }
+        }
+        split_at
     }
 
     /// Uniform choices for vertex `w`: a uniform live link to split, or `dim` uniform

@@ -95,22 +95,7 @@ pub fn vehicle_loss_map(
 ) -> Result<Vec<LossRecord>> {
     check_lists("vehicles", vehicles, candidates)?;
     let g = fw.graph();
-    let order: Vec<usize> = match points {
-        Some(p) if p.len() == 2 * g.n_slots() => {
-            let rank = hilbert_vertex_rank(p);
-            let mut o: Vec<usize> = (0..vehicles.len()).collect();
-            o.sort_by_key(|&i| rank.get(vehicles[i] as usize).copied().unwrap_or(u32::MAX));
-            o
-        }
-        Some(p) => {
-            return Err(CoreError::Invalid(format!(
-                "{} point coordinates for {} slots (two per slot)",
-                p.len(),
-                g.n_slots()
-            )))
-        }
-        None => (0..vehicles.len()).collect(),
-    };
+    let order = visit_order(g.n_slots(), vehicles, points)?;
     let mut work = fw.clone();
     if work.dof(stop)? != 0 {
         return Err(CoreError::NotRigid(format!(
@@ -131,21 +116,7 @@ pub fn vehicle_loss_map(
             continue;
         }
         if !pebble {
-            let (lost, kept): (Vec<_>, Vec<_>) = all.iter().partition(|&&(a, b)| a == v || b == v);
-            let lost: Vec<(u32, u32)> = lost
-                .into_iter()
-                .map(|(a, b)| if a == v { (v, b) } else { (v, a) })
-                .collect();
-            let mut mo = MotionOracle::new(fw.dim(), fw.coords(), &live, &kept, &lost, stop)?;
-            let deficiency = mo.deficiency();
-            let added = greedy(&mut mo, cands, deficiency, stop)?;
-            let missing = deficiency - added.len();
-            let added = if missing == 0 { added } else { Vec::new() };
-            out[i] = LossRecord {
-                added,
-                deficiency,
-                missing,
-            };
+            out[i] = motion_loss(fw, v, cands, (&live, &all), stop)?;
             continue;
         }
         let wv = slots.to_work(v)?;
@@ -178,6 +149,51 @@ pub fn vehicle_loss_map(
         slots.moved(v, back);
     }
     Ok(out)
+}
+
+/// The order the map visits `vehicles` in: along a Hilbert curve through the 2D
+/// `points` (one loss after another then finds the free pebbles nearby), else as given.
+fn visit_order(n_slots: usize, vehicles: &[u32], points: Option<&[f64]>) -> Result<Vec<usize>> {
+    match points {
+        Some(p) if p.len() == 2 * n_slots => {
+            let rank = hilbert_vertex_rank(p);
+            let mut o: Vec<usize> = (0..vehicles.len()).collect();
+            o.sort_by_key(|&i| rank.get(vehicles[i] as usize).copied().unwrap_or(u32::MAX));
+            Ok(o)
+        }
+        Some(p) => Err(CoreError::Invalid(format!(
+            "{} point coordinates for {} slots (two per slot)",
+            p.len(),
+            n_slots
+        ))),
+        None => Ok((0..vehicles.len()).collect()),
+    }
+}
+
+/// The loss of `v` judged by the motion oracle on the formation as it is (`graph`: its
+/// live vertices and edges); nothing to undo.
+fn motion_loss(
+    fw: &Framework,
+    v: u32,
+    cands: &[(u32, u32)],
+    graph: (&[u32], &[(u32, u32)]),
+    stop: &Interrupt,
+) -> Result<LossRecord> {
+    let (live, all) = graph;
+    let (lost, kept): (Vec<_>, Vec<_>) = all.iter().partition(|&&(a, b)| a == v || b == v);
+    let lost: Vec<(u32, u32)> = lost
+        .into_iter()
+        .map(|(a, b)| if a == v { (v, b) } else { (v, a) })
+        .collect();
+    let mut mo = MotionOracle::new(fw.dim(), fw.coords(), live, &kept, &lost, stop)?;
+    let deficiency = mo.deficiency();
+    let added = greedy(&mut mo, cands, deficiency, stop)?;
+    let missing = deficiency - added.len();
+    Ok(LossRecord {
+        added: if missing == 0 { added } else { Vec::new() },
+        deficiency,
+        missing,
+    })
 }
 
 /// Per slot: is the formation rigid without that vehicle? Certain verdicts only (the
