@@ -102,6 +102,13 @@ def _kind(obj: object) -> str:
     return "autofunction" if inspect.isfunction(obj) else "autodata"
 
 
+def _built_in_layers(cls: type) -> bool:
+    """A class made of closeranks base classes (``Formation``: state, graph, directed,
+    queries, operations), whose page shows everything it offers."""
+    bases = [b for b in cls.__mro__[1:] if b is not object]
+    return bool(bases) and all(b.__module__.startswith("closeranks.") for b in bases)
+
+
 def _summary(module: ModuleType) -> str:
     doc = inspect.getdoc(module) or ""
     return " ".join(doc.split("\n\n")[0].split())
@@ -122,6 +129,8 @@ def _module_page(name: str, module: ModuleType) -> str:
         lines.append(f".. {directive}:: {name}.{n}")
         if directive == "autoclass":
             lines += ["   :members:", "   :show-inheritance:"]
+            if _built_in_layers(getattr(module, n)):
+                lines.append("   :inherited-members:")
         elif directive == "autoexception":
             lines.append("   :show-inheritance:")
         lines.append("")
