@@ -74,14 +74,19 @@ def _candidates(
     cand = f.framework.candidate_pairs(slot).astype(np.int64)
     n_all = len(cand)
     costs, lengths = candidate_costs(f, cand, options.strategy, options.cost)
+    # Without `prefer` no candidate is preferred: the all-False key would not change the
+    # (stable) order, so the common loss skips it and its count.
     preferred = prefer(cand) if prefer is not None else np.zeros(len(cand), dtype=bool)
-    n_preferred_all = int(preferred.sum())
+    n_preferred_all = int(preferred.sum()) if prefer is not None else 0
     if options.max_range is not None:
         keep = lengths <= options.max_range
         cand, costs, lengths, preferred = cand[keep], costs[keep], lengths[keep], preferred[keep]
-    order = (
-        np.lexsort((cand[:, 1], cand[:, 0], lengths, costs, ~preferred)) if cand.size else np.zeros(0, dtype=np.int64)
-    )
+    if not cand.size:
+        order = np.zeros(0, dtype=np.int64)
+    elif prefer is None:
+        order = np.lexsort((cand[:, 1], cand[:, 0], lengths, costs))
+    else:
+        order = np.lexsort((cand[:, 1], cand[:, 0], lengths, costs, ~preferred))
     return _Candidates(cand[order], costs[order], lengths[order], preferred[order], n_all, n_preferred_all)
 
 
@@ -102,24 +107,23 @@ def close_ranks(
     c = _candidates(f, slot, options, prefer)
     notes: list[str] = []
     margin_before = None
-    tried = np.arange(len(c.pairs))
+    offered = c.pairs  # in try order; at the positions, the ones usable there
     if options.at_positions:
         stiffest = options.strategy == STIFFEST and options.cost is None
         tried, margin_before, refused = choose_at_positions(f, slot, c.pairs, stiffest)
+        offered = c.pairs[tried]
         if refused:
             notes.append(f"{refused} candidate link(s) refused as degenerate or redundant at the actual positions")
     # Every candidate together always makes up the deficiency of a rigid formation
     # (G - v plus all pairs of v's neighbours is rigid), so a refusal is possible only
     # when some were held back; only then is the rigidity state saved for a rollback.
-    checkpoint = f.checkpoint() if len(tried) < c.n_all else None
-    added, deficiency, missing, restored = fw.lose(
-        slot, np.ascontiguousarray(c.pairs[tried], dtype=np.uint32), options.oracle
-    )
+    checkpoint = f.checkpoint() if len(offered) < c.n_all else None
+    added, deficiency, missing, restored = fw.lose(slot, offered.astype(np.uint32), options.oracle)
     if missing:
         _refuse(f, vid, slot, checkpoint, restored, deficiency, missing, len(nbr_slots), options)
     f.forget_vehicle(vid)
-    row = {(int(a), int(b)): i for i, (a, b) in enumerate(c.pairs.tolist())}
-    chosen = np.array([row[(int(a), int(b))] for a, b in added.tolist()], dtype=np.int64)
+    row = {(a, b): i for i, (a, b) in enumerate(c.pairs.tolist())}  # tolist() gives ints
+    chosen = np.array([row[(a, b)] for a, b in added.tolist()], dtype=np.int64)
     return Closing(
         slot,
         nbr_slots,
@@ -185,6 +189,8 @@ def make_repair(
     notes = list(c.notes)
     if after is not None and after.nearly_flexible:
         notes.append(f"the repaired formation is {after.verdict}")
+    fw = f.framework
+    dof = fw.dof()  # the verdicts of f.is_rigid() and f.is_isostatic(), read once
     repair = Repair(
         vehicle=vid,
         neighbours=neighbours,
@@ -193,8 +199,8 @@ def make_repair(
         cost=float(c.added_costs.sum()) if total_cost is None else total_cost,
         length=float(c.added_lengths.sum()) if total_length is None else total_length,
         deficiency=c.deficiency,
-        rigid=f.is_rigid(),
-        isostatic=f.is_isostatic(),
+        rigid=dof == 0,
+        isostatic=dof == 0 and fw.rank() == fw.n_edges,
         strategy=options.label,
         margin_before=c.margin_before,
         margin_after=after.margin if after is not None else None,

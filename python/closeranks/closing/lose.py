@@ -47,6 +47,8 @@ def vehicle_list(vehicles: Any) -> tuple[list[Hashable], bool]:
     >>> vehicle_list(3), vehicle_list("a"), vehicle_list(range(2))
     (([3], False), (['a'], False), ([0, 1], True))
     """
+    if type(vehicles) is int or type(vehicles) is str:  # the common call, at once
+        return [vehicles], False
     if isinstance(vehicles, np.ndarray):
         if vehicles.ndim == 0:
             return [vehicles.item()], False
@@ -117,7 +119,7 @@ def check_vehicles(f: Formation, ids: list[Hashable]) -> None:
     for vid in ids:
         if vid not in f:
             raise UnknownVehicleError(f"vehicle {vid!r} is not in the formation")
-    if len(set(ids)) != len(ids):
+    if len(ids) > 1 and len(set(ids)) != len(ids):
         twice = next(v for i, v in enumerate(ids) if v in ids[:i])
         raise FormationError(f"vehicle {twice!r} is named twice in one loss")
 

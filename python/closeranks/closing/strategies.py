@@ -99,7 +99,12 @@ def candidate_costs(
     """Costs and lengths of candidate slot pairs: by a ``cost(formation, a, b)``
     function of ids when given, else by the strategy."""
     pos = f.slot_positions
-    lengths = np.linalg.norm(pos[cand[:, 0]] - pos[cand[:, 1]], axis=1) if cand.size else np.zeros(0)
+    if cand.size:
+        d = pos[cand[:, 0]] - pos[cand[:, 1]]
+        # what np.linalg.norm(d, axis=1) computes (the same bits), without its checks
+        lengths = np.sqrt(np.add.reduce(d * d, axis=1))
+    else:
+        lengths = np.zeros(0)
     if cost is None:
         fn = strategy(strategy_name)
         costs = np.asarray(fn(f, cand, lengths), dtype=np.float64)
