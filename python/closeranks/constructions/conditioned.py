@@ -45,7 +45,7 @@ _NEAREST = 8
 _FEW_TRIPLES = 10
 #: An attachment scoring at least this is good enough to be taken in order of distance
 #: from the start (compact growth); below it a vehicle waits for more placed neighbours.
-#: Measured on seeds 1-6 in 2D and 1-3 in 3D (0.3-0.45 do about as well; 0.6 and above,
+#: Measured on seeds 1-6 in 2D and 1-3 in 3D (0.3-0.45 do about as well; 0.5 and above,
 #: or pure best-score order, let the formation grow in arms and fans that bend).
 GOOD_ATTACHMENT = 0.35
 
