@@ -221,17 +221,24 @@ def test_conditioned_falls_back_to_the_nearest_placed_vehicles():
     assert f.is_isostatic() and is_isostatic_independently(f) and f.degree(far) >= 3
 
 
-@pytest.mark.parametrize("dim,n,losses", [(2, 60, 20), (3, 40, 8)])
-def test_conditioned_losses_keep_the_kind(dim, n, losses):
-    f = cr.delaunay_formation(points(n, dim, 5), kind="minimal-delaunay-edge", method="conditioned")
-    rng = np.random.default_rng(6)
-    kept = 0
+def random_losses(f, losses, seed):
+    """Loses ``losses`` random vehicles of ``f`` one after another, checking each repair
+    with :func:`check_common`; yields (vehicle, its degree, the formation before, repair)."""
+    rng = np.random.default_rng(seed)
     for _ in range(losses):
         v = f.vehicles[int(rng.integers(f.n_vehicles))]
         k = f.degree(v)
         before = f.copy()
         r = f.lose(v)
         check_common(before, f, r)
+        yield v, k, before, r
+
+
+@pytest.mark.parametrize("dim,n,losses", [(2, 60, 20), (3, 40, 8)])
+def test_conditioned_losses_keep_the_kind(dim, n, losses):
+    f = cr.delaunay_formation(points(n, dim, 5), kind="minimal-delaunay-edge", method="conditioned")
+    kept = 0
+    for _, k, _, r in random_losses(f, losses, seed=6):
         assert len(r.added) == k - dim and r.isostatic and is_isostatic_independently(f)
         dt = live_delaunay(f)
         if r.delaunay:
@@ -340,14 +347,8 @@ def brute_force_repair(before, v, dt_after):
 @pytest.mark.slow
 def test_minimal_kinds_prefer_delaunay_links(dim, n, kind, losses):
     f = cr.delaunay_formation(points(n, dim, 10), kind=kind)
-    rng = np.random.default_rng(11)
     brute = 0
-    for _ in range(losses):
-        v = f.vehicles[int(rng.integers(f.n_vehicles))]
-        k = f.degree(v)
-        before = f.copy()
-        r = f.lose(v)
-        check_common(before, f, r)
+    for v, k, before, r in random_losses(f, losses, seed=11):
         assert len(r.added) == k - dim == r.deficiency
         assert r.isostatic and is_isostatic_independently(f)
         g = before.copy()
