@@ -13,10 +13,15 @@ smallest eigenvalue (never above ``s_2^2``: one link lifts one mode) predicts th
 margin. The round picks, greedily, the link with the largest predicted margin (the
 shortest among near ties: fewest first, then cheapest), adds its term, and goes on
 while the prediction stays below both the target and the ``k``-th mode (beyond which
-the modes are unknown). Then the margin is recomputed
-(:func:`~closeranks.rigidity.margin.rigidity_margin`) and, while below the target and
-within ``max_links``, another round follows. The result states the relative margin
-before and after, recomputed, and how much redundancy was added.
+the modes are unknown). Then the softest modes of the new formation (which the next
+round needs) estimate its margin and, while below the target and within ``max_links``,
+another round follows; the margin is recomputed
+(:func:`~closeranks.rigidity.margin.rigidity_margin`) when the estimate reaches the
+target, and at the end. The modes come from :class:`~closeranks.rigidity.modes.SoftModes`:
+for a large isostatic formation, one sparse LU for every round. Exact scores are
+computed only for the candidates whose closed-form bounds can reach the best. The
+result states the relative margin before and after, recomputed, and how much
+redundancy was added.
 """
 
 from __future__ import annotations
@@ -59,7 +64,8 @@ _BISECTIONS = 50
 # Links per round (then the margin is recomputed): one for small formations, where a
 # recomputation is cheap and the model's optimism in a batch costs links (measured:
 # a 300-vehicle Henneberg formation to 1e-3 takes 27 links one by one, 47 in batches
-# of up to 8); a few above, where recomputations dominate the time.
+# of up to 8); a few above, where recomputations dominate the time (10^4 vehicles to
+# 1e-4: 76 links in 29 s by fours, 98 links in 28 s by eights).
 _PER_ROUND_SMALL, _PER_ROUND_LARGE, _SMALL_COLUMNS = 1, 4, 4000
 
 
