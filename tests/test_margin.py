@@ -14,7 +14,8 @@ import pytest
 import closeranks as cr
 from closeranks.cli import main
 from closeranks.closing.stiffen import _bounds, _candidates, _smallest_after, stiffen
-from closeranks.rigidity.margin import NEARLY_FLEXIBLE, margin_verdict, rigidity_margin
+from closeranks.rigidity import margin as margin_module
+from closeranks.rigidity.margin import NEARLY_FLEXIBLE, is_infinitesimally_rigid, margin_verdict, rigidity_margin
 from closeranks.rigidity.modes import SoftModes, softest_modes
 from closeranks.simulation import lattice_formation
 
@@ -45,6 +46,33 @@ def test_sparse_margin_agrees_with_dense_svd(make):
     slack = 1e-6 + 10 * np.finfo(float).eps / dense.relative_margin
     assert abs(sparse.margin - dense.margin) <= slack * dense.margin
     assert abs(sparse.relative_margin - dense.relative_margin) <= slack * dense.relative_margin
+
+
+def _flattened(n, dim, seed):
+    # A default formation with one vehicle of degree dim moved to the centroid of its
+    # neighbours: a flex at the positions (collinear in 2D, coplanar in 3D).
+    pos, links = _arrays(cr.henneberg(n, dim, seed=seed))
+    degree = np.bincount(links.ravel(), minlength=n)
+    v = int(np.flatnonzero(degree == dim)[-1])
+    nb = [b if a == v else a for a, b in links[(links == v).any(axis=1)]]
+    pos = pos.copy()
+    pos[v] = pos[nb].mean(axis=0)
+    return pos, links
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_flex_found_by_the_pinned_path(dim, monkeypatch):
+    pos, links = _flattened(300 if dim == 2 else 200, dim, 4)
+    dense = rigidity_margin(pos, links, method="dense")
+    assert not dense.rigid and dense.rank == dense.expected_rank - 1
+    assert not is_infinitesimally_rigid(pos, links, method="sparse")
+    exact = rigidity_margin(pos, links, method="sparse")  # small: every flex counted
+    assert (exact.rank, exact.rank_exact, exact.margin) == (dense.rank, True, 0.0)
+    # Large (here: the limit lowered), the flexes found are counted, not all: an upper bound.
+    monkeypatch.setattr(margin_module, "_COUNT_FLEXES_UP_TO", 100)
+    bound = rigidity_margin(pos, links, method="sparse")
+    assert not bound.rigid and not bound.rank_exact and bound.margin == 0.0
+    assert dense.rank <= bound.rank < dense.expected_rank
 
 
 def test_verdict_and_threshold():
