@@ -188,10 +188,12 @@ def _best_candidate(lam: np.ndarray, W: np.ndarray, used: np.ndarray) -> tuple[i
     of ~2 10^5 candidates."""
     lower, upper = _bounds(lam, W)
     upper[used] = -np.inf
-    order = np.argsort(-upper, kind="stable")
     scores = np.full(W.shape[0], -np.inf)
     best = float(np.max(lower, where=~used, initial=-np.inf))
     threshold = best - _TIE * (best - lam[0]) if np.isfinite(best) else -np.inf
+    # Only candidates whose bound reaches the best lower bound can matter: sort those.
+    maybe = np.flatnonzero(upper >= threshold)
+    order = maybe[np.argsort(-upper[maybe], kind="stable")]
     start = 0
     while start < order.size and np.isfinite(upper[order[start]]) and upper[order[start]] >= threshold:
         idx = order[start : start + _CHUNK]
