@@ -13,10 +13,15 @@ smallest eigenvalue (never above ``s_2^2``: one link lifts one mode) predicts th
 margin. The round picks, greedily, the link with the largest predicted margin (the
 shortest among near ties: fewest first, then cheapest), adds its term, and goes on
 while the prediction stays below both the target and the ``k``-th mode (beyond which
-the modes are unknown). Then the margin is recomputed
-(:func:`~closeranks.rigidity.margin.rigidity_margin`) and, while below the target and
-within ``max_links``, another round follows. The result states the relative margin
-before and after, recomputed, and how much redundancy was added.
+the modes are unknown). Then the softest modes of the new formation (which the next
+round needs) estimate its margin and, while below the target and within ``max_links``,
+another round follows; the margin is recomputed
+(:func:`~closeranks.rigidity.margin.rigidity_margin`) when the estimate reaches the
+target, and at the end. The modes come from :class:`~closeranks.rigidity.modes.SoftModes`:
+for a large isostatic formation, one sparse LU for every round. Exact scores are
+computed only for the candidates whose closed-form bounds can reach the best. The
+result states the relative margin before and after, recomputed, and how much
+redundancy was added.
 """
 
 from __future__ import annotations
@@ -59,7 +64,8 @@ _BISECTIONS = 50
 # Links per round (then the margin is recomputed): one for small formations, where a
 # recomputation is cheap and the model's optimism in a batch costs links (measured:
 # a 300-vehicle Henneberg formation to 1e-3 takes 27 links one by one, 47 in batches
-# of up to 8); a few above, where recomputations dominate the time.
+# of up to 8); a few above, where recomputations dominate the time (10^4 vehicles to
+# 1e-4: 76 links in 29 s by fours, 98 links in 28 s by eights).
 _PER_ROUND_SMALL, _PER_ROUND_LARGE, _SMALL_COLUMNS = 1, 4, 4000
 
 
@@ -182,10 +188,12 @@ def _best_candidate(lam: np.ndarray, W: np.ndarray, used: np.ndarray) -> tuple[i
     of ~2 10^5 candidates."""
     lower, upper = _bounds(lam, W)
     upper[used] = -np.inf
-    order = np.argsort(-upper, kind="stable")
     scores = np.full(W.shape[0], -np.inf)
     best = float(np.max(lower, where=~used, initial=-np.inf))
     threshold = best - _TIE * (best - lam[0]) if np.isfinite(best) else -np.inf
+    # Only candidates whose bound reaches the best lower bound can matter: sort those.
+    maybe = np.flatnonzero(upper >= threshold)
+    order = maybe[np.argsort(-upper[maybe], kind="stable")]
     start = 0
     while start < order.size and np.isfinite(upper[order[start]]) and upper[order[start]] >= threshold:
         idx = order[start : start + _CHUNK]
