@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import closeranks as cr
-from closeranks.io.fileformat import write_document
+from closeranks.io.writer import write_document
 
 
 def doc(**over):

@@ -14,7 +14,7 @@ import orjson
 import pytest
 
 import closeranks as cr
-from closeranks.io import fileformat
+from closeranks.io import fileformat, writer
 
 HEAD = '{"format": "closeranks.formation/1", "dim": 2, '
 TRIANGLE = '"vehicles": [{"id": 0, "position": [0, 0]}, {"id": 1, "position": [1, 0]}, {"id": 2, "position": [0, 1]}], "links": [[0, 1], [1, 2], [0, 2]]'
@@ -115,7 +115,7 @@ def _tricky_positions(n: int) -> np.ndarray:
 
 @pytest.mark.parametrize("ids", ["range", "strings and a big integer"])
 def test_big_file_round_trip_is_exact(ids: str, tmp_path: Path) -> None:
-    n = fileformat.COMPACT_ABOVE + 1  # written compact, through orjson
+    n = writer.COMPACT_ABOVE + 1  # written compact, through orjson
     _, _, links = cr.henneberg(n, 2, seed=3, history=False).to_arrays()
     pos = _tricky_positions(n)
     names = None if ids == "range" else [2**70] + [f"v{i}é" for i in range(1, n)]
@@ -135,10 +135,10 @@ def test_big_file_round_trip_is_exact(ids: str, tmp_path: Path) -> None:
 
 
 def test_big_document_that_is_not_json_is_refused_and_nothing_written(tmp_path: Path) -> None:
-    n = fileformat.COMPACT_ABOVE + 1
+    n = writer.COMPACT_ABOVE + 1
     doc = {"format": fileformat.FORMAT, "dim": 2, "vehicles": [{"id": i, "position": [0.0, 0.0]} for i in range(n)]}
     doc["extra"] = [float("inf")]
     path = tmp_path / "f.json"
     with pytest.raises(cr.FormationFileError, match="cannot be written as JSON"):
-        fileformat.write_document(path, doc)
+        writer.write_document(path, doc)
     assert not path.exists() and gc.isenabled()

@@ -1,4 +1,4 @@
-"""The formation file format ``closeranks.formation/1`` (JSON): parsing and validation.
+"""The formation file format ``closeranks.formation/1`` (JSON): reading, parsing and validation.
 
 A file is::
 
@@ -14,7 +14,7 @@ with optional ``"directed"`` (``true``: each link is listed maintainer first; ab
 see :mod:`closeranks.model.kinds`), ``"meta"`` (a free object, the user's) and
 ``"history"`` (the Henneberg steps that built it). Unknown top-level keys are kept on a
 round trip. This module works on plain arrays and dicts; it knows nothing of
-:class:`~closeranks.Formation`. Files are written by :func:`write_document`, through
+:class:`~closeranks.Formation`. Files are written by :func:`closeranks.io.writer.write_document`, through
 the atomic writer of :mod:`closeranks.io.atomic`.
 
 Validation works on whole arrays first (a million vehicles load in seconds) and only
@@ -47,7 +47,6 @@ import orjson
 
 from ..errors import FormationError, FormationFileError, InvalidLinkError, UnknownVehicleError
 from ..validation import MAX_COORDINATE
-from . import atomic
 
 __all__ = [
     "FORMAT",
@@ -58,11 +57,7 @@ __all__ = [
     "MEMORY_ERRORS",
     "parse",
     "read",
-    "write_document",
     "bulk",
-    "document_members",
-    "encoded_members",
-    "JsonText",
     "check_id",
     "check_pairs",
     "links_to_index",
@@ -70,8 +65,6 @@ __all__ = [
 
 FORMAT = "closeranks.formation/1"
 _KNOWN_KEYS = {"format", "dim", "vehicles", "links", "name", "kind", "meta", "history", "directed"}
-#: Documents with more vehicles than this are written compact (no indentation).
-COMPACT_ABOVE = 10_000
 
 
 @dataclass(frozen=True)
@@ -498,73 +491,3 @@ def bulk() -> Iterator[None]:
     finally:
         if was:
             gc.enable()
-
-
-def document_members(ids: list[Any], positions: np.ndarray, links: np.ndarray) -> tuple[list[Any], list[Any]]:
-    """The ``"vehicles"`` and ``"links"`` of a document, from a formation's arrays (ids,
-    (n, dim) positions, (m, 2) row indices).
-
-    Examples
-    --------
-    >>> document_members(["a", "b"], np.array([[0.0, 0.0], [1.0, 0.5]]), np.array([[0, 1]]))
-    ([{'id': 'a', 'position': [0.0, 0.0]}, {'id': 'b', 'position': [1.0, 0.5]}], [['a', 'b']])
-    """
-    vehicles = [{"id": vid, "position": p} for vid, p in zip(ids, positions.tolist())]
-    id_array = np.empty(len(ids), dtype=object)
-    id_array[:] = ids
-    return vehicles, id_array[links].tolist()
-
-
-class JsonText(bytes):
-    """A member of a document that is JSON text already (UTF-8); written as it is."""
-
-
-def encoded_members(ids: list[Any], positions: np.ndarray, links: np.ndarray) -> tuple[Any, Any]:
-    """:func:`document_members` for :func:`write_document`: above :data:`COMPACT_ABOVE`
-    vehicles with ids 0..n-1, as :class:`JsonText`, made from the arrays without a
-    Python object per vehicle or link (the per-vehicle dicts took more than half of a
-    save at 10^6). The same JSON values either way."""
-    if len(ids) <= COMPACT_ABOVE or ids != list(range(len(ids))):
-        return document_members(ids, positions, links)
-    numeric = orjson.OPT_SERIALIZE_NUMPY
-    rows = orjson.dumps(np.ascontiguousarray(positions, dtype=np.float64), option=numeric)[2:-2].split(b"],[")
-    vehicles = b"[" + b",".join([b'{"id":%d,"position":[%b]}' % item for item in enumerate(rows)]) + b"]"
-    pairs = orjson.dumps(np.ascontiguousarray(links, dtype=np.int64), option=numeric)
-    return JsonText(vehicles), JsonText(pairs)
-
-
-def write_document(path: str | os.PathLike[str], doc: dict[str, Any]) -> None:
-    """Write a formation document to ``path`` atomically: indented for people, compact
-    above :data:`COMPACT_ABOVE` vehicles, with the vehicles and links encoded by orjson
-    (ten times faster than the standard encoder; it writes the shortest text that reads
-    back as the same float). The vehicles and links may be JSON text already
-    (:func:`encoded_members`). Everything is encoded before the file is created."""
-    vehicles = doc.get("vehicles", ())
-    if not isinstance(vehicles, JsonText) and len(vehicles) <= COMPACT_ABOVE:
-        atomic.write_json(path, doc, indent=1)
-        return
-    with bulk():
-        pieces = [b"{"]
-        for k, v in doc.items():
-            pieces += [b", " if len(pieces) > 1 else b"", json.dumps(k).encode(), b": ", _encode_value(path, k, v)]
-        pieces.append(b"}\n")
-    with atomic.open_atomic(path, "wb") as fh:
-        fh.writelines(pieces)
-
-
-def _encode_value(path: str | os.PathLike[str], key: str, value: Any) -> bytes:
-    """``value`` of the member ``key`` in JSON. The vehicles and links (finite floats,
-    ids and pairs of ids) go through orjson, unless it refuses them (an id beyond 64
-    bits); everything else through the standard encoder, which refuses NaN and
-    infinity (orjson would write them as null)."""
-    if isinstance(value, JsonText):
-        return value
-    if key in ("vehicles", "links"):
-        try:
-            return orjson.dumps(value)
-        except orjson.JSONEncodeError:
-            pass
-    try:
-        return json.dumps(value, allow_nan=False).encode()
-    except (TypeError, ValueError, RecursionError) as exc:
-        raise FormationFileError(f"{os.fspath(path)}: cannot be written as JSON: {exc}") from None

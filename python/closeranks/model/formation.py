@@ -17,13 +17,11 @@ from ..io.fileformat import (
     ParsedFormation,
     bulk,
     check_id,
-    document_members,
-    encoded_members,
     links_to_index,
     parse,
     read,
-    write_document,
 )
+from ..io.writer import document_members, encoded_members, write_document
 from ..validation import check_json
 from .kinds import PLAIN, check_kind, kind_from_file
 from .operations import FormationOperations

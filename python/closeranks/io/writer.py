@@ -1,0 +1,92 @@
+"""Writing formation documents (``closeranks.formation/1``): the members from a
+formation's arrays, and the document written atomically, indented for people and
+compact above :data:`COMPACT_ABOVE` vehicles, big members encoded by orjson
+(:mod:`closeranks.io.fileformat` reads them back)."""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+import numpy as np
+import orjson
+
+from ..errors import FormationFileError
+from . import atomic
+from .fileformat import bulk
+
+__all__ = ["COMPACT_ABOVE", "JsonText", "document_members", "encoded_members", "write_document"]
+
+#: Documents with more vehicles than this are written compact (no indentation).
+COMPACT_ABOVE = 10_000
+
+
+def document_members(ids: list[Any], positions: np.ndarray, links: np.ndarray) -> tuple[list[Any], list[Any]]:
+    """The ``"vehicles"`` and ``"links"`` of a document, from a formation's arrays (ids,
+    (n, dim) positions, (m, 2) row indices).
+
+    Examples
+    --------
+    >>> document_members(["a", "b"], np.array([[0.0, 0.0], [1.0, 0.5]]), np.array([[0, 1]]))
+    ([{'id': 'a', 'position': [0.0, 0.0]}, {'id': 'b', 'position': [1.0, 0.5]}], [['a', 'b']])
+    """
+    vehicles = [{"id": vid, "position": p} for vid, p in zip(ids, positions.tolist())]
+    id_array = np.empty(len(ids), dtype=object)
+    id_array[:] = ids
+    return vehicles, id_array[links].tolist()
+
+
+class JsonText(bytes):
+    """A member of a document that is JSON text already (UTF-8); written as it is."""
+
+
+def encoded_members(ids: list[Any], positions: np.ndarray, links: np.ndarray) -> tuple[Any, Any]:
+    """:func:`document_members` for :func:`write_document`: above :data:`COMPACT_ABOVE`
+    vehicles with ids 0..n-1, as :class:`JsonText`, made from the arrays without a
+    Python object per vehicle or link (the per-vehicle dicts took more than half of a
+    save at 10^6). The same JSON values either way."""
+    if len(ids) <= COMPACT_ABOVE or ids != list(range(len(ids))):
+        return document_members(ids, positions, links)
+    numeric = orjson.OPT_SERIALIZE_NUMPY
+    rows = orjson.dumps(np.ascontiguousarray(positions, dtype=np.float64), option=numeric)[2:-2].split(b"],[")
+    vehicles = b"[" + b",".join([b'{"id":%d,"position":[%b]}' % item for item in enumerate(rows)]) + b"]"
+    pairs = orjson.dumps(np.ascontiguousarray(links, dtype=np.int64), option=numeric)
+    return JsonText(vehicles), JsonText(pairs)
+
+
+def write_document(path: str | os.PathLike[str], doc: dict[str, Any]) -> None:
+    """Write a formation document to ``path`` atomically: indented for people, compact
+    above :data:`COMPACT_ABOVE` vehicles, with the vehicles and links encoded by orjson
+    (ten times faster than the standard encoder; it writes the shortest text that reads
+    back as the same float). The vehicles and links may be JSON text already
+    (:func:`encoded_members`). Everything is encoded before the file is created."""
+    vehicles = doc.get("vehicles", ())
+    if not isinstance(vehicles, JsonText) and len(vehicles) <= COMPACT_ABOVE:
+        atomic.write_json(path, doc, indent=1)
+        return
+    with bulk():
+        pieces = [b"{"]
+        for k, v in doc.items():
+            pieces += [b", " if len(pieces) > 1 else b"", json.dumps(k).encode(), b": ", _encode_value(path, k, v)]
+        pieces.append(b"}\n")
+    with atomic.open_atomic(path, "wb") as fh:
+        fh.writelines(pieces)
+
+
+def _encode_value(path: str | os.PathLike[str], key: str, value: Any) -> bytes:
+    """``value`` of the member ``key`` in JSON. The vehicles and links (finite floats,
+    ids and pairs of ids) go through orjson, unless it refuses them (an id beyond 64
+    bits); everything else through the standard encoder, which refuses NaN and
+    infinity (orjson would write them as null)."""
+    if isinstance(value, JsonText):
+        return value
+    if key in ("vehicles", "links"):
+        try:
+            return orjson.dumps(value)
+        except orjson.JSONEncodeError:
+            pass
+    try:
+        return json.dumps(value, allow_nan=False).encode()
+    except (TypeError, ValueError, RecursionError) as exc:
+        raise FormationFileError(f"{os.fspath(path)}: cannot be written as JSON: {exc}") from None
