@@ -71,7 +71,10 @@ def henneberg(
         vehicles, seeds 1-3: 2.6e-4..4.3e-4 in 2D (triangular lattice 1.3e-5) and
         2.0e-6..1.5e-4 in 3D (face-centred cubic lattice 3.1e-6). ``False``: the
         nearest vehicles as they come, the construction before this option (4.7e-11
-        in 2D: rigid on paper, nearly flexible where it stands).
+        in 2D: rigid on paper, nearly flexible where it stands). Beyond a few thousand
+        vehicles the splits soften it (10^4, 2D: 5e-10..1.2e-8); with
+        ``split_probability=0`` (vertex additions only) it stays above the lattices
+        (7.4e-6..1.8e-5 against 1.9e-6).
     directed : bool
         A directed formation, minimally persistent at every step (Hendrickx, Fidan, Yu,
         Anderson & Blondel 2008 build every minimally persistent graph by such steps):
