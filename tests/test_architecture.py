@@ -44,6 +44,7 @@ LAYERS = [
     "demo",
     "cli",
     "closeranks",
+    "__main__",
 ]
 
 

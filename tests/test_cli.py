@@ -19,6 +19,13 @@ def run(*args):
     return p.returncode, p.stdout, p.stderr
 
 
+def test_python_dash_m_closeranks_is_the_command():
+    p = subprocess.run([sys.executable, "-m", "closeranks", "--version"], capture_output=True, text=True)
+    assert (p.returncode, p.stdout.strip()) == (0, f"closeranks {cr.__version__}")
+    p = subprocess.run([sys.executable, "-m", "closeranks", "lose"], capture_output=True, text=True)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+
+
 @pytest.fixture
 def formation_file(tmp_path):
     f = cr.henneberg(25, dim=2, seed=11)

@@ -1,0 +1,7 @@
+"""``python -m closeranks``: the ``closeranks`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
