@@ -350,3 +350,119 @@ impl Pebbling {
         members
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A plain adjacency list, in the game's numbering.
+    struct Adj(Vec<Vec<u32>>);
+
+    impl Adjacency for Adj {
+        fn degree(&self, v: u32) -> usize {
+            self.0[v as usize].len()
+        }
+        fn neighbors(&self, v: u32) -> impl Iterator<Item = u32> + '_ {
+            self.0[v as usize].iter().copied()
+        }
+    }
+
+    fn fresh(n: usize) -> (Pebbling, Adj) {
+        let mut p = Pebbling::default();
+        p.add_slots(n).unwrap();
+        (p, Adj(vec![Vec::new(); n]))
+    }
+
+    /// The (2,3) pebble game's insertion: four pebbles on the ends, then one covers it.
+    fn insert(p: &mut Pebbling, g: &mut Adj, u: u32, v: u32) -> bool {
+        if !p.gather(u, v, 4) {
+            return false;
+        }
+        let (tail, head) = if p.free(u) > 0 { (u, v) } else { (v, u) };
+        p.cover(tail, head);
+        g.0[u as usize].push(v);
+        g.0[v as usize].push(u);
+        true
+    }
+
+    /// Every live slot: out-degree + free pebbles = 2.
+    fn balanced(p: &Pebbling) -> bool {
+        (0..p.n_slots() as u32)
+            .filter(|&v| p.is_alive(v))
+            .all(|v| p.out(v).iter().filter(|&&h| h != NONE).count() + p.free(v) as usize == 2)
+    }
+
+    #[test]
+    fn laman_counts_decide_insertions() {
+        // K4 in the plane: 2n - 3 = 5 independent edges, the sixth closes a circuit
+        // (Laman 1970; the pebble game decides it, Jacobs & Hendrickson 1997).
+        let (mut p, mut g) = fresh(4);
+        for (u, v) in [(0, 1), (0, 2), (1, 2), (0, 3), (1, 3)] {
+            assert!(insert(&mut p, &mut g, u, v), "({u}, {v}) is independent");
+            assert!(balanced(&p));
+        }
+        assert!(!insert(&mut p, &mut g, 2, 3));
+        // A refused insertion holds three pebbles on the pair, and the three free
+        // pebbles of the rigid motions are all that is left.
+        assert_eq!(p.free(2) + p.free(3), 3);
+        assert_eq!((0..4).map(|v| u32::from(p.free(v))).sum::<u32>(), 3);
+        assert!(balanced(&p));
+    }
+
+    #[test]
+    fn searches_respect_their_budget_and_blocked_vertices() {
+        let (mut p, mut g) = fresh(3);
+        for (u, v) in [(0, 1), (1, 2), (0, 2)] {
+            assert!(insert(&mut p, &mut g, u, v));
+        }
+        let holder = (0..3)
+            .find(|&v| p.free(v) == 0)
+            .expect("a vertex gave both pebbles");
+        let mut none = 0;
+        assert!(matches!(
+            p.bfs(&[holder], &[], &mut none, |_, _| Visit::Enter),
+            Search::OutOfBudget
+        ));
+        let other = (0..3).find(|&v| v != holder).unwrap();
+        let mut one = 0;
+        assert_eq!(p.gather_limited(holder, other, 4, &mut one), None);
+        assert!(balanced(&p));
+        // Blocking every other vertex leaves nothing to find.
+        let rest: Vec<u32> = (0..3).filter(|&v| v != holder).collect();
+        let mut plenty = 10;
+        let found = p.bfs(&[holder], &rest, &mut plenty, |_, free| {
+            if free > 0 {
+                Visit::Stop
+            } else {
+                Visit::Enter
+            }
+        });
+        assert!(matches!(found, Search::Exhausted));
+    }
+
+    #[test]
+    fn rigid_component_of_a_triangle_with_a_pendant_link() {
+        let (mut p, mut g) = fresh(4);
+        for (u, v) in [(0, 1), (1, 2), (0, 2), (2, 3)] {
+            assert!(insert(&mut p, &mut g, u, v));
+        }
+        let mut marks = Marks::new(4).unwrap();
+        let mut c = p.grow_component(&g, 0, 1, 1, &mut marks);
+        c.sort_unstable();
+        assert_eq!(c, vec![0, 1, 2]);
+        let mut pendant = p.grow_component(&g, 2, 3, 2, &mut marks);
+        pendant.sort_unstable();
+        assert_eq!(pendant, vec![2, 3]);
+        assert!(balanced(&p));
+    }
+
+    #[test]
+    fn dead_slots_take_their_pebbles_and_come_back_fresh() {
+        let (mut p, _) = fresh(2);
+        assert_eq!(p.kill(1), 2);
+        assert!(!p.is_alive(1) && p.free(1) == 0);
+        assert!(p.revive(1) && p.is_alive(1) && p.free(1) == 2);
+        assert!(!p.revive(0), "a live slot is not revived");
+        assert!(!p.uncover(0, 1), "no edge 0 -> 1 to drop");
+    }
+}
