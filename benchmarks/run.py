@@ -13,7 +13,8 @@ Prints one table per run: task, n, family, closeranks time, PyRigi time (same ru
 same graph, within the cut-off), ratio PyRigi / closeranks, closeranks peak memory,
 and the docs/design.md §9 target with whether it is met. Then the fitted scaling exponent of
 every task (time ~ n^alpha, least squares on log-log over the sizes measured) and,
-unless ``--quick`` (or with ``--plot``), the log-log plot ``docs/images/scaling.png``.
+on a full run (not ``--quick``, ``--goals`` or ``--only``; or with ``--plot PATH``), the
+log-log plot ``docs/images/scaling.png``.
 
 How it measures
 ---------------
@@ -1109,7 +1110,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nScaling exponents (time ~ n^alpha, least squares on log-log; sizes n >= {FIT_FROM:,} when three exist):")
     for name, (alpha, _, fitted) in sorted(exps.items()):
         print(f"  {name:38s} alpha = {alpha:.2f}   (fit on n = {', '.join(f'{n:,}' for n in fitted)})")
-    path = args.plot or (None if args.quick else DEFAULT_PLOT)
+    # A partial run would overwrite the full run's plot with some of its lines.
+    path = args.plot or (None if args.quick or args.goals or args.only else DEFAULT_PLOT)
     if path is not None and not args.no_plot and exps:
         plot(exps, path, single_points(rows))
         print(f"\nplot: {path}")
