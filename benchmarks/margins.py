@@ -44,6 +44,7 @@ def _delaunay(kind: str, dim: int, method: str = "greedy") -> Family:
 FAMILIES: dict[str, tuple[int, Family]] = {
     "henneberg 2D (default, conditioned)": (2, lambda n, s: cr.henneberg(n, seed=s, history=False)),
     "henneberg 2D conditioned=False": (2, lambda n, s: cr.henneberg(n, seed=s, conditioned=False, history=False)),
+    "henneberg 2D split_probability=0": (2, lambda n, s: cr.henneberg(n, seed=s, split_probability=0, history=False)),
     "lattice 2D (triangular)": (2, lambda n, s: lattice_formation(n, seed=s)),
     "minimal-delaunay-edge 2D": (2, _delaunay("minimal-delaunay-edge", 2)),
     "minimal-delaunay-edge 2D conditioned": (2, _delaunay("minimal-delaunay-edge", 2, "conditioned")),
@@ -51,6 +52,10 @@ FAMILIES: dict[str, tuple[int, Family]] = {
     "delaunay-triangulation 2D": (2, _delaunay("delaunay-triangulation", 2)),
     "henneberg 3D (default, conditioned)": (3, lambda n, s: cr.henneberg(n, 3, seed=s, history=False)),
     "henneberg 3D conditioned=False": (3, lambda n, s: cr.henneberg(n, 3, seed=s, conditioned=False, history=False)),
+    "henneberg 3D split_probability=0": (
+        3,
+        lambda n, s: cr.henneberg(n, 3, seed=s, split_probability=0, history=False),
+    ),
     "lattice 3D (FCC)": (3, lambda n, s: lattice_formation(n, 3, seed=s)),
     "minimal-delaunay-edge 3D": (3, _delaunay("minimal-delaunay-edge", 3)),
     "minimal-delaunay-edge 3D conditioned": (3, _delaunay("minimal-delaunay-edge", 3, "conditioned")),
@@ -108,7 +113,11 @@ def plot(data: dict[str, dict[int, float]], path: Path) -> None:
 
 
 def repairs() -> None:
-    cases = {k: v for k, v in FAMILIES.items() if "conditioned=False" not in k and "delaunay-triangulation" not in k}
+    cases = {
+        k: v
+        for k, v in FAMILIES.items()
+        if "conditioned=False" not in k and "split_probability" not in k and "delaunay-triangulation" not in k
+    }
     for name, (_dim, make) in cases.items():
         f = make(200, 1)
         lost = np.random.default_rng(0).choice(np.asarray(f.vehicles), 10, replace=False).tolist()
