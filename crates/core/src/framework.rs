@@ -330,21 +330,12 @@ impl Framework {
         stop: &Interrupt,
     ) -> Result<Loss> {
         let neighbors = self.graph.neighbors(v).to_vec();
-        let (kept, lost): (Vec<_>, Vec<_>) = self
-            .graph
-            .edges()
-            .into_iter()
-            .partition(|&(a, b)| a != v && b != v);
-        let lost: Vec<(u32, u32)> = lost
-            .into_iter()
-            .map(|(a, b)| if a == v { (v, b) } else { (v, a) })
-            .collect();
-        let mut mo = MotionOracle::new(
+        let mut mo = MotionOracle::for_loss(
             self.dim,
             &self.coords,
             &self.graph.vertices(),
-            &kept,
-            &lost,
+            &self.graph.edges(),
+            v,
             stop,
         )?;
         let deficiency = mo.deficiency();

@@ -93,6 +93,25 @@ impl MotionOracle {
         })
     }
 
+    /// The oracle for losing `v` from the framework with live `vertices` and `edges`:
+    /// the edges split into those kept and v's own, as [`new`](Self::new) takes them.
+    pub fn for_loss(
+        dim: usize,
+        coords: &[u64],
+        vertices: &[u32],
+        edges: &[(u32, u32)],
+        v: u32,
+        stop: &Interrupt,
+    ) -> Result<Self> {
+        let (lost, kept): (Vec<_>, Vec<_>) =
+            edges.iter().copied().partition(|&(a, b)| a == v || b == v);
+        let lost: Vec<(u32, u32)> = lost
+            .into_iter()
+            .map(|(a, b)| if a == v { (v, b) } else { (v, a) })
+            .collect();
+        Self::new(dim, coords, vertices, &kept, &lost, stop)
+    }
+
     /// Number of links the repair must add: (d(n-1) - trivial) - rank(kept).
     pub fn deficiency(&self) -> usize {
         self.deficiency

@@ -180,12 +180,7 @@ fn motion_loss(
     stop: &Interrupt,
 ) -> Result<LossRecord> {
     let (live, all) = graph;
-    let (lost, kept): (Vec<_>, Vec<_>) = all.iter().partition(|&&(a, b)| a == v || b == v);
-    let lost: Vec<(u32, u32)> = lost
-        .into_iter()
-        .map(|(a, b)| if a == v { (v, b) } else { (v, a) })
-        .collect();
-    let mut mo = MotionOracle::new(fw.dim(), fw.coords(), live, &kept, &lost, stop)?;
+    let mut mo = MotionOracle::for_loss(fw.dim(), fw.coords(), live, all, v, stop)?;
     let deficiency = mo.deficiency();
     let added = greedy(&mut mo, cands, deficiency, stop)?;
     let missing = deficiency - added.len();
