@@ -70,6 +70,7 @@ BAD_CALLS = {
     "Formation(meta=int key)": lambda: cr.Formation(np.zeros((3, 2)), meta={1: 2}),
     "lose(max_range='1')": lambda: cr.henneberg(10, seed=1).lose(3, max_range="1"),
     "lose(max_range=[1])": lambda: cr.henneberg(10, seed=1).lose(3, max_range=[1]),
+    "lose(max_range=10**400)": lambda: cr.henneberg(10, seed=1).lose(3, max_range=10**400),
     "lose(cost=5)": lambda: cr.henneberg(10, seed=1).lose(3, cost=5),
     "lose(strategy=5)": lambda: cr.henneberg(10, seed=1).lose(3, strategy=5),
     "lose(oracle=[])": lambda: cr.henneberg(10, seed=1).lose(3, oracle=[]),

@@ -10,13 +10,13 @@ closeranks.errors.FormationError: unknown strategy 'fastest'; use one of shortes
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from ..errors import FormationError
+from ..validation import check_number
 from .strategies import STIFFEST, strategy
 
 if TYPE_CHECKING:
@@ -68,13 +68,7 @@ def loss_options(
     elif not callable(cost):
         raise FormationError(f"cost must be a function cost(formation, a, b) -> float, got {cost!r}")
     if max_range is not None:
-        if (
-            isinstance(max_range, (bool, np.bool_))
-            or not isinstance(max_range, (int, float, np.integer, np.floating))
-            or not (math.isfinite(max_range) and max_range > 0)
-        ):
-            raise FormationError(f"max_range must be a positive number, got {max_range!r}")
-        max_range = float(max_range)
+        max_range = check_number(max_range, "max_range", 0.0, strict=True)
     if not isinstance(at_positions, (bool, np.bool_)):
         raise FormationError(f"at_positions must be True or False, got {at_positions!r}")
     if strategy == STIFFEST and cost is None and not at_positions:
