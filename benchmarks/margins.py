@@ -44,7 +44,10 @@ def _delaunay(kind: str, dim: int, method: str = "greedy") -> Family:
 FAMILIES: dict[str, tuple[int, Family]] = {
     "henneberg 2D (default, conditioned)": (2, lambda n, s: cr.henneberg(n, seed=s, history=False)),
     "henneberg 2D conditioned=False": (2, lambda n, s: cr.henneberg(n, seed=s, conditioned=False, history=False)),
-    "henneberg 2D split_probability=0": (2, lambda n, s: cr.henneberg(n, seed=s, split_probability=0, history=False)),
+    "henneberg 2D split_probability=0.3": (
+        2,
+        lambda n, s: cr.henneberg(n, seed=s, split_probability=0.3, history=False),
+    ),
     "lattice 2D (triangular)": (2, lambda n, s: lattice_formation(n, seed=s)),
     "minimal-delaunay-edge 2D": (2, _delaunay("minimal-delaunay-edge", 2)),
     "minimal-delaunay-edge 2D conditioned": (2, _delaunay("minimal-delaunay-edge", 2, "conditioned")),
@@ -52,9 +55,9 @@ FAMILIES: dict[str, tuple[int, Family]] = {
     "delaunay-triangulation 2D": (2, _delaunay("delaunay-triangulation", 2)),
     "henneberg 3D (default, conditioned)": (3, lambda n, s: cr.henneberg(n, 3, seed=s, history=False)),
     "henneberg 3D conditioned=False": (3, lambda n, s: cr.henneberg(n, 3, seed=s, conditioned=False, history=False)),
-    "henneberg 3D split_probability=0": (
+    "henneberg 3D split_probability=0.3": (
         3,
-        lambda n, s: cr.henneberg(n, 3, seed=s, split_probability=0, history=False),
+        lambda n, s: cr.henneberg(n, 3, seed=s, split_probability=0.3, history=False),
     ),
     "lattice 3D (FCC)": (3, lambda n, s: lattice_formation(n, 3, seed=s)),
     "minimal-delaunay-edge 3D": (3, _delaunay("minimal-delaunay-edge", 3)),

@@ -91,3 +91,16 @@ def test_recovery_of_a_relabelled_laman_graph_and_refusal():
     f.remove_link("v5", "v0")
     with pytest.raises(cr.FormationError, match="only an isostatic formation"):
         cr.henneberg_sequence(f)
+
+
+def test_split_probability_default_depends_on_the_construction():
+    # Conditioned (the default): vertex additions only, because link splits soften the
+    # formation as it grows (docs/guide.md "Holding the shape where it stands").
+    f = cr.henneberg(200, seed=1)
+    assert {s["step"] for s in f.history} == {"start", "add"}
+    assert f.meta["generator"]["split_probability"] == 0.0
+    for options in ({"conditioned": False}, {"geometric": False}):
+        g = cr.henneberg(200, seed=1, **options)
+        assert "split" in {s["step"] for s in g.history}
+        assert g.meta["generator"]["split_probability"] == 0.3
+    assert "split" in {s["step"] for s in cr.henneberg(200, seed=1, split_probability=0.3).history}

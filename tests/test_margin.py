@@ -262,9 +262,9 @@ def test_stiffest_keeps_the_margin_with_the_same_number_of_links():
 @pytest.mark.slow
 def test_closing_ranks_of_a_generated_formation_ends_several_times_closer_to_shape():
     # 30 vehicles of the default generator lose their hub; the same disturbance seed
-    # with and without closing ranks. Measured over seeds 0-4 (loss at 5, 60 time units):
-    # 2.8x-8x with "stiffest" repairs (this case: 5.8x), 1.3x-2.5x with "shortest", whose
-    # repaired formation is nearly as soft (relative margin ~2e-4) over this time span.
+    # with and without closing ranks. Measured over seeds 0-4 (loss at 2, 40 time units):
+    # 3.3x-9.8x with "stiffest" repairs (this case: 5.4x), 1.4x-2.6x with "shortest", whose
+    # repaired formation is nearly as soft over this time span.
     f = cr.henneberg(30, seed=3)
     hub = max(f.vehicles, key=f.degree)
     _, pos, links = f.to_arrays()

@@ -111,7 +111,12 @@ def _add_generate(command: _Subcommand) -> None:
         help="minimal-delaunay-edge: greedy (minimum total length, default), incremental (the paper's "
         "construction) or conditioned (well conditioned at the positions)",
     )
-    c.add_argument("--split-probability", type=float, default=0.3, help="Henneberg: probability of a link split")
+    c.add_argument(
+        "--split-probability",
+        type=float,
+        default=None,
+        help="Henneberg: probability of a link split (default 0; 0.3 with --nearest or --uniform)",
+    )
     c.add_argument(
         "--uniform", action="store_true", help="Henneberg: uniform random choices instead of nearest vehicles"
     )

@@ -32,7 +32,7 @@ def henneberg(
     dim: int = 2,
     *,
     seed: int | None = None,
-    split_probability: float = 0.3,
+    split_probability: float | None = None,
     geometric: bool = True,
     history: bool = True,
     conditioned: bool = True,
@@ -53,8 +53,10 @@ def henneberg(
     dim : {2, 3}
     seed : int, optional
         Random seed; ``None`` draws a fresh one.
-    split_probability : float
-        Probability that a step is a link split rather than a vertex addition.
+    split_probability : float, optional
+        Probability that a step is a link split rather than a vertex addition. Default:
+        0 for the ``conditioned`` construction (vertex additions only: link splits soften
+        a formation as it grows, see ``conditioned``), 0.3 otherwise.
     geometric : bool
         Nearest-neighbour choices (default) or uniform ones.
     history : bool
@@ -67,14 +69,14 @@ def henneberg(
         attachment; vehicles linked to each other preferred), and a drawn split only of
         a link the new vehicle lies along, held across it by its other links, and only
         if that scores at least half (3D: all) of the best addition's score, so fewer
-        splits happen than ``split_probability`` draws. Relative margin at 1,000
-        vehicles, seeds 1-3: 2.6e-4..4.3e-4 in 2D (triangular lattice 1.3e-5) and
-        2.0e-6..1.5e-4 in 3D (face-centred cubic lattice 3.1e-6). ``False``: the
-        nearest vehicles as they come, the construction before this option (4.7e-11
-        in 2D: rigid on paper, nearly flexible where it stands). Beyond a few thousand
-        vehicles the splits soften it (10^4, 2D: 5e-10..1.2e-8); with
-        ``split_probability=0`` (vertex additions only) it stays above the lattices
-        (7.4e-6..1.8e-5 against 1.9e-6).
+        splits happen than ``split_probability`` draws. ``False``: the nearest
+        vehicles as they come, the construction before this option (relative margin
+        4.7e-11 at 1,000 vehicles in 2D: rigid on paper, nearly flexible where it
+        stands). Relative margin of the default (vertex additions only) at 1,000
+        vehicles, seeds 1-3: 4.0e-4..1.2e-3 in 2D (triangular lattice 1.3e-5) and
+        4.2e-4..7.8e-4 in 3D (face-centred cubic lattice 3.1e-6); at 10^4 it stays above
+        the lattices (2D 7.4e-6..1.8e-5 against 1.9e-6). Link splits soften it as it
+        grows: with ``split_probability=0.3`` it is 5e-10..1.2e-8 at 10^4 in 2D.
     directed : bool
         A directed formation, minimally persistent at every step (Hendrickx, Fidan, Yu,
         Anderson & Blondel 2008 build every minimally persistent graph by such steps):
@@ -102,9 +104,10 @@ def henneberg(
     """
     dim = check_dim(dim)
     n = check_int(n, "n", minimum=dim, maximum=MAX_VEHICLES)
-    split_probability = check_number(split_probability, "split_probability")
-    if split_probability > 1.0:
-        raise FormationError(f"split_probability must be in [0, 1], got {split_probability!r}")
+    if split_probability is not None:
+        split_probability = check_number(split_probability, "split_probability")
+        if split_probability > 1.0:
+            raise FormationError(f"split_probability must be in [0, 1], got {split_probability!r}")
     for flag, what in (
         (geometric, "geometric"),
         (history, "history"),
@@ -115,6 +118,8 @@ def henneberg(
             raise FormationError(f"{what} must be True or False, got {flag!r}")
     seed = int(np.random.default_rng().integers(2**63)) if seed is None else check_seed(seed)
     conditioned = bool(conditioned) and bool(geometric)
+    if split_probability is None:
+        split_probability = 0.0 if conditioned else 0.3
     points, edges, steps = _core.random_henneberg(
         int(n), dim, float(split_probability), bool(geometric), int(seed), conditioned
     )
