@@ -192,13 +192,13 @@ def test_henneberg_3d_at_1000_vehicles_within_10x_of_the_fcc_lattice():
 
 @pytest.mark.slow
 def test_vertex_additions_alone_hold_10000_vehicles_where_splits_soften():
-    # docs/guide.md: at 10^4 vehicles the default generator's splits leave it nearly
-    # flexible (5e-10..1.2e-8 relative, seeds 1-3), vertex additions alone stay above
-    # the triangular lattice (7.4e-6..1.8e-5 against 1.9e-6).
+    # docs/guide.md: at 10^4 vehicles the default generator (vertex additions only)
+    # stays above the triangular lattice (7.4e-6..1.8e-5 against 1.9e-6, seeds 1-3),
+    # while link splits (split_probability=0.3) leave it nearly flexible (5e-10..1.2e-8).
     lattice = _relative(lattice_formation(10_000))
-    only_additions = _relative(cr.henneberg(10_000, seed=1, split_probability=0, history=False))
     default = _relative(cr.henneberg(10_000, seed=1, history=False))
-    assert only_additions >= lattice >= 100 * default
+    with_splits = _relative(cr.henneberg(10_000, seed=1, split_probability=0.3, history=False))
+    assert default >= lattice >= 100 * with_splits
 
 
 @pytest.mark.slow
