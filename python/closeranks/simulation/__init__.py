@@ -10,7 +10,8 @@ from ..constructions.lattice import lattice_formation
 from ..viz.animation import ffmpeg_available, save_animation
 from ..viz.shape_error import plot_shape_error, save_shape_error
 from .result import SimulationResult, shape_error
-from .run import MAX_FRAMES, MAX_STEPS, simulate, stable_dt
+from .run import MAX_FRAMES, MAX_STEPS, simulate
+from .step import stable_dt
 
 __all__ = [
     "simulate",

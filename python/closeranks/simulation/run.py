@@ -30,8 +30,8 @@ a repair could add: see :func:`stable_dt`). The Jacobian at the reference shape 
 
 Convergence is at a rate set by the *smallest* non-trivial eigenvalue of ``R^T R``
 (the square of the rigidity margin): a nearly degenerate formation holds its shape
-only weakly. :func:`closeranks.constructions.lattice_formation` builds well-conditioned
-ones for experiments.
+only weakly. The default :func:`closeranks.henneberg` and
+:func:`closeranks.constructions.lattice_formation` build well-conditioned ones.
 
 The shape error at time t is the RMS distance, over the vehicles still flying, between
 their positions and the reference shape moved by the best proper rigid motion
@@ -50,6 +50,7 @@ from ..closing.strategies import STIFFEST
 from ..errors import FormationError, UnknownVehicleError
 from ..validation import check_int, check_number, check_seed, real_array
 from .result import SimulationResult, shape_error
+from .step import check_steps, default_gain, stable_dt
 
 if TYPE_CHECKING:
     from ..closing import Repair
@@ -219,10 +220,10 @@ class _Run:
             raise FormationError(f"losses must be a mapping {{vehicle: time}}, got {losses!r}")
         self.schedule = self._schedule(losses)
         lengths = np.linalg.norm(reference[links[:, 0]] - reference[links[:, 1]], axis=1) if links.size else np.zeros(0)
-        self.gain = _default_gain(lengths) if gain is None else gain
+        self.gain = default_gain(lengths) if gain is None else gain
         self.gain = check_number(self.gain, "gain", 0.0, strict=True)
         step = self._default_dt(f, links) if dt is None else check_number(dt, "dt", 0.0, strict=True)
-        _check_steps(self.duration, step, max_steps)
+        check_steps(self.duration, step, max_steps)
         self.vel = np.zeros(dim) if velocity is None else real_array(velocity, "velocity")
         if self.vel.shape != (dim,) or not np.isfinite(self.vel).all():
             raise FormationError(f"velocity must be {dim} finite numbers, got {velocity!r}")
@@ -439,55 +440,6 @@ class _Run:
                 "strategy": self.strategy,
                 "max_range": self.max_range,
             },
-        )
-
-
-def _default_gain(lengths: np.ndarray) -> float:
-    """``1 / l^2``, ``l`` the median positive reference link length (1 without links)."""
-    pos_len = lengths[lengths > 0]
-    return 1.0 / float(np.median(pos_len)) ** 2 if pos_len.size else 1.0
-
-
-def stable_dt(reference: np.ndarray, links: np.ndarray, gain: float, lengths: np.ndarray | None = None) -> float:
-    """The default RK4 step for the gradient law on these links: ``0.8 / (2 gain L)``.
-
-    ``L`` is the largest eigenvalue of ``R^T R`` (R the rigidity matrix at the reference
-    shape, with rows scaled to the reference lengths when ``lengths`` is given): exact
-    for up to 400 vehicles, else the bound ``2 max_i sum_j d_ij^2``. The Jacobian at the
-    reference is ``-2 gain R^T R``, so ``dt * |lambda| <= 0.8``, well inside the RK4
-    stability interval (about 2.78 on the negative real axis).
-    """
-    n, dim = reference.shape
-    if links.shape[0] == 0:
-        return 0.1
-    e = reference[links[:, 0]] - reference[links[:, 1]]
-    if lengths is not None:
-        norm = np.linalg.norm(e, axis=1)
-        e = e * np.divide(lengths, norm, out=np.zeros_like(norm), where=norm > 0)[:, None]
-    if n <= 400:
-        R = np.zeros((links.shape[0], dim * n))
-        rows = np.arange(links.shape[0])
-        for c in range(dim):
-            R[rows, dim * links[:, 0] + c] = e[:, c]
-            R[rows, dim * links[:, 1] + c] = -e[:, c]
-        top = float(np.linalg.eigvalsh(R @ R.T)[-1])
-    else:
-        load = np.zeros(n)
-        d2 = np.einsum("ij,ij->i", e, e)
-        np.add.at(load, links[:, 0], d2)
-        np.add.at(load, links[:, 1], d2)
-        top = 2.0 * float(load.max())
-    return 0.8 / (2.0 * gain * top) if top > 0 else 0.1
-
-
-def _check_steps(duration: float, dt: float, max_steps: int) -> None:
-    """Refuse a run of more than ``max_steps`` integration steps, before any work."""
-    ratio = duration / dt
-    if not np.isfinite(ratio) or np.ceil(ratio - 1e-9) > max_steps:
-        count = f"{int(np.ceil(ratio - 1e-9))}" if np.isfinite(ratio) and ratio < 1e15 else f"{ratio:.3g}"
-        raise FormationError(
-            f"the run needs {count} integration steps (duration {duration:g} / dt {dt:g}), more than "
-            f"max_steps={max_steps}: give a larger dt or a shorter duration, or raise max_steps (--max-steps)"
         )
 
 
