@@ -254,7 +254,6 @@ def _count_stresses(R: sp.csr_array, smax: float, tl: float) -> tuple[int, bool]
 # needs only the smallest; measured, a block of 4 settles it in 3-6 steps, like 6 did).
 _PINNED_WANT, _PINNED_EXTRA = 1, 3
 _PINNED_STEPS = 60
-_PINNED_PLAIN_STEPS = 8
 _PINNED_RTOL = 1e-10
 # Above this many columns a flex found by the pinned path is not counted by the shifted
 # path (minutes at 2 10^5 columns): the rank is then an upper bound (rank_exact False).
@@ -273,10 +272,13 @@ def _pinned_smallest(
     if apply is None:
         return None
     block = _PINNED_WANT + _PINNED_EXTRA
-    sig, X, converged = inverse_iteration(R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_PLAIN_STEPS, floor)
+    sig, X, converged = inverse_iteration(
+        R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_STEPS, floor, stop_stalled=True
+    )
     if not converged and np.all(np.isfinite(sig)):
-        # Not settled in a few steps: the LU is not accurate enough (measured: 3D, 3 10^4
-        # vehicles, relative margin 6e-10); refined solves settle it.
+        # Stalled: the LU is not accurate enough (measured: 3D, 3 10^4 vehicles, relative
+        # margin 6e-10); refined solves settle it. A slow but steady start is not refined
+        # (3D vertex additions, 10^4 vehicles: 12 plain steps, each a third of a refined one).
         apply.refine(2)
         sig, X, converged = inverse_iteration(
             R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_STEPS, floor, start=X

@@ -31,6 +31,7 @@ path of :mod:`closeranks.rigidity.margin` decides.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -257,12 +258,17 @@ def inverse_iteration(
     steps: int,
     floor: float = -1.0,
     start: np.ndarray | None = None,
+    stop_stalled: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """Block inverse iteration with ``apply ~ (R^T R)^+``, Rayleigh-Ritz on ``R``:
     (ascending Ritz values, their vectors, converged). It stops when the ``want``
     smallest values settle to ``rtol``, or as soon as the smallest is at or below
     ``floor`` (a Ritz value is an upper bound: that is a flex found). ``start``: vectors
-    to begin with (the rest of the block random).
+    to begin with (the rest of the block random). With ``stop_stalled`` it also gives up
+    (not converged) as soon as a step's change of those values is more than half the
+    previous step's: exact inverse iteration shrinks it geometrically, by the ratio of
+    squared singular values, while an operator too inaccurate for the values sought
+    leaves changes of the size of its error (module notes).
 
     Examples
     --------
@@ -281,6 +287,7 @@ def inverse_iteration(
         X[:, : start.shape[1]] = start[:, : X.shape[1]]
     X = orthonormal(X - T @ (T.T @ X))
     prev = None
+    last_change = math.inf
     sig = np.zeros(0)
     for _ in range(steps):
         X = apply(X)
@@ -291,7 +298,12 @@ def inverse_iteration(
         if sig[0] <= floor:
             return sig, X, True
         k = min(want, sig.size)
-        if prev is not None and np.all(np.abs(sig[:k] - prev) <= rtol * sig[:k]):
-            return sig, X, True
+        if prev is not None:
+            change = float(np.max(np.abs(sig[:k] - prev) / sig[:k]))
+            if change <= rtol:
+                return sig, X, True
+            if stop_stalled and change > 0.5 * last_change:
+                return sig, X, False
+            last_change = change
         prev = sig[:k]
     return sig, X, False
