@@ -16,7 +16,9 @@ from closeranks.cli import main
 from closeranks.closing.stiffen import _bounds, _candidates, _smallest_after, stiffen
 from closeranks.rigidity import margin as margin_module
 from closeranks.rigidity.margin import NEARLY_FLEXIBLE, is_infinitesimally_rigid, margin_verdict, rigidity_margin
+from closeranks.rigidity.matrix import rigidity_matrix, trivial_basis
 from closeranks.rigidity.modes import SoftModes, softest_modes
+from closeranks.rigidity.pinned import inverse_iteration, pinned_operator
 from closeranks.simulation import lattice_formation
 
 
@@ -31,6 +33,7 @@ def _arrays(f):
         pytest.param(lambda: lattice_formation(1000), marks=pytest.mark.slow),  # dense SVD of 2000 columns
         lambda: lattice_formation(330, 3),
         lambda: cr.henneberg(330, 3, seed=2),  # 3D: the nested-dissection order of the pinned LU
+        lambda: cr.henneberg(330, 3, seed=2, split_probability=0),  # 3D vertex additions: clustered smallest values
         lambda: cr.henneberg(500, seed=1),
         lambda: cr.henneberg(500, seed=1, conditioned=False),
         lambda: cr.delaunay_formation(np.random.default_rng(1).random((450, 2)), kind="minimal-delaunay-edge"),
@@ -46,6 +49,33 @@ def test_sparse_margin_agrees_with_dense_svd(make):
     slack = 1e-6 + 10 * np.finfo(float).eps / dense.relative_margin
     assert abs(sparse.margin - dense.margin) <= slack * dense.margin
     assert abs(sparse.relative_margin - dense.relative_margin) <= slack * dense.relative_margin
+
+
+def test_inverse_iteration_settles_or_gives_up_when_stalled():
+    # Exact inverse iteration settles; the same operator with relative noise 1e-4 (an LU
+    # too inaccurate for rtol 1e-10: Ritz values off by ~1e-8) stalls, and stop_stalled
+    # ends it within a few steps instead of at the step limit.
+    pos, links = _arrays(cr.henneberg(60, 3, seed=5, split_probability=0))
+    pc = pos - pos.mean(axis=0)
+    R, T = rigidity_matrix(pc, links), trivial_basis(pc)
+    R = (R / np.linalg.norm(R.toarray(), 2)).tocsr()
+    exact = pinned_operator(R, T, pc, links)
+    rng = np.random.default_rng(0)
+    calls = []
+
+    def noisy(Y):
+        calls.append(1)
+        Z = exact(Y)
+        return Z + 1e-4 * np.linalg.norm(Z, axis=0) * rng.standard_normal(Z.shape)
+
+    sig, _, ok = inverse_iteration(R, T, exact, 1, 4, 1e-10, 60, stop_stalled=True)
+    dense = rigidity_margin(pc, links, method="dense")
+    assert ok and abs(sig[0] - dense.relative_margin) <= 1e-8 * dense.relative_margin
+    _, _, ok = inverse_iteration(R, T, noisy, 1, 4, 1e-10, 60, stop_stalled=True)
+    assert not ok and len(calls) < 20
+    calls.clear()
+    _, _, ok = inverse_iteration(R, T, noisy, 1, 4, 1e-10, 30)
+    assert not ok and len(calls) == 30
 
 
 def _flattened(n, dim, seed):

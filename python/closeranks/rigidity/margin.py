@@ -49,7 +49,7 @@ with that operator and Rayleigh-Ritz on ``R``, resolves singular values down to
 about ``1e-13 sigma_max`` without any shift (so nothing has to be separated from a
 shift), in a few iterations (:mod:`closeranks.rigidity.pinned`, which also orders the
 LU). Measured on the default formations (``cr.henneberg``) at ``n = 10^4``: 0.5 s in 2D
-and 2.7 s in 3D (CPU time). If ``M`` is singular, or the iteration does not settle clearly
+and 2.2-3.0 s in 3D (CPU time, shared machine; vertex additions only 2.7-4.3 s). If ``M`` is singular, or the iteration does not settle clearly
 above the tolerance, the shifted path decides; except that a Ritz value at or below the
 tolerance is a flex for certain, which ends the search of
 :func:`is_infinitesimally_rigid`, and above 50,000 columns also that of

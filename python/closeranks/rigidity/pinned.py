@@ -27,6 +27,29 @@ separator instead of a cover: 5.9e6, 5 s; with threshold 0.1: 6.9e6; with 0.001 
 iteration no longer settles). The inverse iteration checks its own result (Rayleigh-Ritz
 on ``R``): a pivoting too lax costs iterations, and if it does not settle, the shifted
 path of :mod:`closeranks.rigidity.margin` decides.
+
+Where the time goes
+-------------------
+3D, ``n = 10^4``, vertex additions only (``split_probability=0``, relative margin
+5.7e-5), CPU time on a shared machine: the largest singular value 0.2 s, the nested
+dissection 0.2-0.3 s, SuperLU 1.0 s (4.3e6 non-zeros), each step of the iteration 0.1 s
+(a solve with ``M`` 0.035 s and with ``M^T`` 0.05 s for a block of 4). Its four smallest
+values are close (5.65, 6.27, 7.84, 9.41 e-5), so the iteration needs 12 steps, each
+shrinking the change of the smallest by about 10. It refines its solves only when that
+change stops shrinking (:func:`inverse_iteration`, ``stop_stalled``): refining after a
+fixed 8 steps tripled the cost of the last 4 (4.7 s -> 2.7-4.3 s in all, the margin the
+same to 1e-15). A larger block settles in fewer steps but costs more: SuperLU's solves
+grow about linearly with the block (block of 6: 9 steps, of 8: 8 steps, each 1.5-2x
+dearer).
+
+Tried and dropped: the supernodal sparse Cholesky of the Rust crate faer (0.24) of the
+pinned normal matrix ``M^T M`` in the same nested-dissection order factors in 1.0 s
+(1.2e7 stored values; its own AMD order 1.4e7, 1.5 s), no faster than SuperLU's LU of
+``M``, and squares the condition number (at relative margin 1e-7, the default 3D
+formation's, the smallest Ritz value would be off by an estimated 1e-4). faer's sparse LU
+takes only its own COLAMD order, and its symbolic step sizes the factors by the Cholesky
+factor of ``M^T M``, so it cannot do less work than that Cholesky. Neither is worth the
+~4 CPU minutes faer adds to the build.
 """
 
 from __future__ import annotations
