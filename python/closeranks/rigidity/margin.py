@@ -49,7 +49,7 @@ with that operator and Rayleigh-Ritz on ``R``, resolves singular values down to
 about ``1e-13 sigma_max`` without any shift (so nothing has to be separated from a
 shift), in a few iterations (:mod:`closeranks.rigidity.pinned`, which also orders the
 LU). Measured on the default formations (``cr.henneberg``) at ``n = 10^4``: 0.5 s in 2D
-and 2.7 s in 3D (CPU time). If ``M`` is singular, or the iteration does not settle clearly
+and 2.2-3.0 s in 3D (CPU time, shared machine; vertex additions only 2.7-4.3 s). If ``M`` is singular, or the iteration does not settle clearly
 above the tolerance, the shifted path decides; except that a Ritz value at or below the
 tolerance is a flex for certain, which ends the search of
 :func:`is_infinitesimally_rigid`, and above 50,000 columns also that of
@@ -254,7 +254,6 @@ def _count_stresses(R: sp.csr_array, smax: float, tl: float) -> tuple[int, bool]
 # needs only the smallest; measured, a block of 4 settles it in 3-6 steps, like 6 did).
 _PINNED_WANT, _PINNED_EXTRA = 1, 3
 _PINNED_STEPS = 60
-_PINNED_PLAIN_STEPS = 8
 _PINNED_RTOL = 1e-10
 # Above this many columns a flex found by the pinned path is not counted by the shifted
 # path (minutes at 2 10^5 columns): the rank is then an upper bound (rank_exact False).
@@ -273,10 +272,13 @@ def _pinned_smallest(
     if apply is None:
         return None
     block = _PINNED_WANT + _PINNED_EXTRA
-    sig, X, converged = inverse_iteration(R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_PLAIN_STEPS, floor)
+    sig, X, converged = inverse_iteration(
+        R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_STEPS, floor, stop_stalled=True
+    )
     if not converged and np.all(np.isfinite(sig)):
-        # Not settled in a few steps: the LU is not accurate enough (measured: 3D, 3 10^4
-        # vehicles, relative margin 6e-10); refined solves settle it.
+        # Stalled: the LU is not accurate enough (measured: 3D, 3 10^4 vehicles, relative
+        # margin 6e-10); refined solves settle it. A slow but steady start is not refined
+        # (3D vertex additions, 10^4 vehicles: 12 plain steps, each a third of a refined one).
         apply.refine(2)
         sig, X, converged = inverse_iteration(
             R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_STEPS, floor, start=X
