@@ -24,7 +24,10 @@ def lattice_formation(
     triangles or tetrahedra). Random Henneberg formations with nearest-neighbour links
     are often nearly degenerate at their positions (rigidity margin 1e-5 relative is
     common), and distance-based control converges at a rate set by that margin; these
-    formations have a margin of a few percent. The centre vehicle has a high degree.
+    hold a relative margin of 2.7e-2 / 5.8e-3 / 2.3e-4 at 30 / 100 / 300 vehicles in 2D
+    (2.6e-3 / 7.0e-4 / 1.0e-4 in 3D). Like every isostatic formation they soften as they
+    grow (3D, 10^4 vehicles: 7.6e-10; docs/guide.md "Holding the shape where it
+    stands"). The centre vehicle has a high degree.
 
     Parameters
     ----------
