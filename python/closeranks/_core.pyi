@@ -118,3 +118,10 @@ def body_greedy(
     dim: int, coords: npt.NDArray[np.uint64], body: _U32, n_bodies: int, candidates: _U32
 ) -> npt.NDArray[np.bool_]:
     """Greedy over ``candidates`` between rigid parts (``body`` per slot)."""
+
+def json_vehicles(ids: bytes, coords: bytes, dim: int) -> bytes:
+    """``[{"id":..,"position":[..]},...]`` spliced from the flat JSON arrays ``ids`` and
+    ``coords`` (``dim`` numbers per id)."""
+
+def json_pairs(values: bytes) -> bytes:
+    """``[[a,b],...]`` from the flat JSON array ``[a,b,...]``."""

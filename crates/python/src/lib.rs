@@ -15,6 +15,8 @@ mod operations;
 
 mod analysis;
 
+mod text;
+
 use closeranks_core::framework::{Framework as CoreFramework, Oracle};
 use closeranks_core::henneberg::{self, Step};
 use closeranks_core::memory::{check_fits, with_capacity};
@@ -541,5 +543,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(recover_sequence_2d, m)?)?;
     operations::register(m)?;
     analysis::register(m)?;
+    text::register(m)?;
     Ok(())
 }

@@ -1,6 +1,7 @@
 """Writing formation documents (``closeranks.formation/1``): the members from a
 formation's arrays, and the document written atomically, indented for people and
-compact above :data:`COMPACT_ABOVE` vehicles, big members encoded by orjson
+compact above :data:`COMPACT_ABOVE` vehicles, big members encoded by orjson (with
+integer ids: orjson's text of the flat arrays, spliced into records by the core)
 (:mod:`closeranks.io.fileformat` reads them back)."""
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from typing import Any
 import numpy as np
 import orjson
 
+from .. import _core
 from ..errors import FormationFileError
 from . import atomic
 from .fileformat import bulk
@@ -43,16 +45,39 @@ class JsonText(bytes):
 
 def encoded_members(ids: list[Any], positions: np.ndarray, links: np.ndarray) -> tuple[Any, Any]:
     """:func:`document_members` for :func:`write_document`: above :data:`COMPACT_ABOVE`
-    vehicles with ids 0..n-1, as :class:`JsonText`, made from the arrays without a
-    Python object per vehicle or link (the per-vehicle dicts took more than half of a
-    save at 10^6). The same JSON values either way."""
-    if len(ids) <= COMPACT_ABOVE or ids != list(range(len(ids))):
+    vehicles with integer ids (within 64 bits) and finite positions, as
+    :class:`JsonText`, made from the arrays without a Python object per vehicle or link
+    (the per-vehicle records took most of a save at 10^6): orjson writes the numbers of
+    flat arrays (in C) and the core splices them into records. The same JSON values
+    either way, and the same text as orjson writes for the records.
+
+    Examples
+    --------
+    >>> n = COMPACT_ABOVE + 1
+    >>> vehicles, links = encoded_members(list(range(10, 10 + n)), np.zeros((n, 2)), np.array([[0, 1]]))
+    >>> bytes(vehicles[:40]), bytes(links)
+    (b'[{"id":10,"position":[0.0,0.0]},{"id":11', b'[[10,11]]')
+    """
+    id_array = _int_ids(ids) if len(ids) > COMPACT_ABOVE else None
+    if id_array is None or not np.isfinite(positions).all():
         return document_members(ids, positions, links)
     numeric = orjson.OPT_SERIALIZE_NUMPY
-    rows = orjson.dumps(np.ascontiguousarray(positions, dtype=np.float64), option=numeric)[2:-2].split(b"],[")
-    vehicles = b"[" + b",".join([b'{"id":%d,"position":[%b]}' % item for item in enumerate(rows)]) + b"]"
-    pairs = orjson.dumps(np.ascontiguousarray(links, dtype=np.int64), option=numeric)
+    flat = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1)
+    dim = positions.shape[1]
+    vehicles = _core.json_vehicles(orjson.dumps(id_array, option=numeric), orjson.dumps(flat, option=numeric), dim)
+    ends = np.ascontiguousarray(links, dtype=np.int64).reshape(-1)
+    pairs = _core.json_pairs(orjson.dumps(id_array[ends], option=numeric))
     return JsonText(vehicles), JsonText(pairs)
+
+
+def _int_ids(ids: list[Any]) -> np.ndarray | None:
+    """The ids as an int64 array when they are all ints (not bools) within 64 bits, else None."""
+    if not set(map(type, ids)) <= {int}:
+        return None
+    try:
+        return np.fromiter(ids, dtype=np.int64, count=len(ids))
+    except OverflowError:
+        return None
 
 
 def write_document(path: str | os.PathLike[str], doc: dict[str, Any]) -> None:

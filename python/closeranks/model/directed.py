@@ -38,7 +38,7 @@ class DirectedGraph(FormationGraph):
         slots = self._fw.vertices().astype(np.int64)
         order = np.full(len(self._ids), -1, dtype=np.int64)
         order[slots] = np.arange(slots.size)
-        return self.ids_at(slots.tolist()), self._pos[slots].copy(), order[self.maintained_slots()]
+        return self._live_ids(slots), self._pos[slots], order[self.maintained_slots()]
 
     def add_link(self, i: VehicleId, j: VehicleId) -> None:
         """Add the link ``(i, j)`` (directed: ``i`` maintains it); refuses self-links and

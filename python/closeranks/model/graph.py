@@ -99,7 +99,7 @@ class FormationGraph(FormationState):
         order = np.full(len(self._ids), -1, dtype=np.int64)
         order[slots] = np.arange(slots.size)
         edges = self._fw.edges().astype(np.int64)
-        return self.ids_at(slots.tolist()), self._pos[slots].copy(), order[edges]
+        return self._live_ids(slots), self._pos[slots], order[edges]
 
     # ------------------------------------------------------------------ mutation
     def add_vehicle(self, vid: VehicleId, position: Sequence[float]) -> None:

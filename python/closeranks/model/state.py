@@ -294,6 +294,11 @@ class FormationState:
         ids = self._ids
         return [ids[s] for s in slots]
 
+    def _live_ids(self, slots: np.ndarray) -> list[Any]:
+        """The ids in the live ``slots`` (ascending, as ``fw.vertices()``): a copy of the
+        id list when no slot is dead (a tenth of a save at 10^6 vehicles otherwise)."""
+        return list(self._ids) if slots.size == len(self._ids) else self.ids_at(slots.tolist())
+
     def links_at(self, pairs: Iterable[Sequence[int]]) -> list[tuple[Any, Any]]:
         """Internal API: slot pairs as id pairs."""
         ids = self._ids
