@@ -125,3 +125,18 @@ def json_vehicles(ids: bytes, coords: bytes, dim: int) -> bytes:
 
 def json_pairs(values: bytes) -> bytes:
     """``[[a,b],...]`` from the flat JSON array ``[a,b,...]``."""
+
+def float_rows(rows: Any, width: int) -> npt.NDArray[np.float64] | None:
+    """A list of lists of ``width`` Python floats and ints (not bools) as an (n, width)
+    array; None for anything else."""
+
+def int_rows(rows: Any, width: int) -> npt.NDArray[np.int64] | None:
+    """A list of lists of ``width`` Python ints within 64 bits (not bools) as an (n, width)
+    array; None for anything else."""
+
+def is_index_range(values: Any) -> bool:
+    """Whether ``values`` is exactly the list ``[0, 1, ..., n - 1]`` of Python ints."""
+
+def vehicle_table(vehicles: Any, dim: int) -> tuple[list[Any], npt.NDArray[np.float64]] | None:
+    """The ``"id"`` values and the ``"position"`` rows of a list of vehicle dicts; None
+    when anything is not exactly that."""

@@ -38,13 +38,13 @@ import os
 from collections.abc import Hashable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from itertools import chain
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import orjson
 
+from .. import _core
 from ..errors import FormationError, FormationFileError, InvalidLinkError, UnknownVehicleError
 from ..validation import MAX_COORDINATE
 
@@ -230,21 +230,12 @@ def parse(doc: Any, source: str = "formation") -> ParsedFormation:
     vehicles = doc.get("vehicles")
     if not isinstance(vehicles, list):
         raise FormationFileError(f'{source}: "vehicles" must be a list of {{"id", "position"}} objects')
-    ids: list[Hashable] = []
-    coords: list[Any] = []
-    try:
-        ids = [v["id"] for v in vehicles]
-        coords = [v["position"] for v in vehicles]
-    except (TypeError, KeyError):
-        for i, v in enumerate(vehicles):
-            if not isinstance(v, dict):
-                raise FormationFileError(
-                    f'{source}: vehicles[{i}] must be an object with "id" and "position"'
-                ) from None
-            for key in ("id", "position"):
-                if key not in v:
-                    raise FormationFileError(f'{source}: vehicles[{i}] has no "{key}"') from None
-    positions = _positions(coords, dim, source)
+    table = _core.vehicle_table(vehicles, dim)  # one pass, or None for anything unusual
+    if table is not None and _within_bounds(table[1]):
+        ids, positions = table
+    else:
+        ids, coords = _vehicle_columns(vehicles, source)
+        positions = _positions(coords, dim, source)
     range_ids = _is_range(ids)
     index = dict(zip(ids, range(len(ids)))) if range_ids else _index(ids, source)
     links = doc.get("links", [])
@@ -290,27 +281,43 @@ def _check_depth(value: Any, where: str) -> None:
             stack.extend((x, depth + 1) for x in (v.values() if isinstance(v, dict) else v))
 
 
-def _table(rows: list[Any], width: int, types: set[type], dtype: type) -> np.ndarray | None:
-    """``rows`` as a (len(rows), width) array when every row is a list of ``width``
-    values whose types are all in ``types``, else None. The checks and the copy run in
-    C loops (``np.fromiter``, three times faster than ``np.array`` on nested lists);
-    the type check comes first because NumPy alone would read true as 1 and "0.5" as 0.5."""
-    if not rows:
-        return np.empty((0, width), dtype=dtype)
+def _table(rows: list[Any], width: int, integers: bool) -> np.ndarray | None:
+    """``rows`` as a (len(rows), width) array (int64 with ``integers``, else float64) when
+    every row is a list of ``width`` ints (or, without ``integers``, ints and floats),
+    else None. One pass in the core that checks each type exactly, because NumPy alone
+    would read true as 1 and "0.5" as 0.5 (a third of a load at 10^6 vehicles as
+    Python-level type checks and ``np.fromiter``)."""
+    return _core.int_rows(rows, width) if integers else _core.float_rows(rows, width)
+
+
+def _vehicle_columns(vehicles: list[Any], source: str) -> tuple[list[Hashable], list[Any]]:
+    """The ids and the positions of the vehicle objects, as they are; refuses a vehicle
+    that is not an object or lacks a key."""
+    ids: list[Hashable] = []
+    coords: list[Any] = []
     try:
-        if set(map(type, rows)) != {list} or set(map(len, rows)) != {width}:
-            return None
-        if not set(map(type, chain.from_iterable(rows))) <= types:
-            return None
-        flat: np.ndarray = np.fromiter(chain.from_iterable(rows), dtype=dtype, count=width * len(rows))
-    except (TypeError, ValueError, OverflowError):
-        return None
-    return flat.reshape(len(rows), width)
+        ids = [v["id"] for v in vehicles]
+        coords = [v["position"] for v in vehicles]
+    except (TypeError, KeyError):
+        for i, v in enumerate(vehicles):
+            if not isinstance(v, dict):
+                raise FormationFileError(
+                    f'{source}: vehicles[{i}] must be an object with "id" and "position"'
+                ) from None
+            for key in ("id", "position"):
+                if key not in v:
+                    raise FormationFileError(f'{source}: vehicles[{i}] has no "{key}"') from None
+    return ids, coords
+
+
+def _within_bounds(positions: np.ndarray) -> bool:
+    """Whether every coordinate is finite and within +-MAX_COORDINATE."""
+    return positions.size == 0 or bool(np.isfinite(positions).all() and np.abs(positions).max() <= MAX_COORDINATE)
 
 
 def _positions(coords: list[Any], dim: int, source: str) -> np.ndarray:
-    arr = _table(coords, dim, {float, int}, np.float64)
-    if arr is not None and (arr.size == 0 or (np.isfinite(arr).all() and np.abs(arr).max() <= MAX_COORDINATE)):
+    arr = _table(coords, dim, integers=False)
+    if arr is not None and _within_bounds(arr):
         return arr
     for i, c in enumerate(coords):
         where = f"{source}: vehicles[{i}].position"
@@ -356,13 +363,13 @@ def _index(ids: list[Any], source: str) -> dict[Hashable, int]:
 
 def _is_range(ids: list[Any]) -> bool:
     """Ids exactly 0..n-1 as ints (the common file): valid and distinct, no per-id work."""
-    return set(map(type, ids)) <= {int} and ids == list(range(len(ids)))
+    return _core.is_index_range(ids)
 
 
 def _range_links(links: list[Any], n: int) -> np.ndarray | None:
     """Links as row indices when every end is an int id in 0..n-1 (ids 0..n-1), in C
     loops; None when anything is off, so the element-wise path can name the entry."""
-    arr = _table(links, 2, {int}, np.int64)
+    arr = _table(links, 2, integers=True)
     if arr is None or ((arr < 0) | (arr >= n)).any():
         return None
     return arr
