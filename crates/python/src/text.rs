@@ -186,6 +186,9 @@ fn coordinate(x: &Bound<'_, PyAny>) -> Option<f64> {
     }
 }
 
+/// (the ids, the (n, dim) positions).
+type VehicleTable<'py> = (Bound<'py, PyList>, Bound<'py, PyArray2<f64>>);
+
 /// The `"id"`s (as they are) and the `"position"`s (an (n, dim) float64 array) of a
 /// list of vehicle objects (dicts); None when anything is not exactly that: a vehicle
 /// that is not a dict, a missing key, a position that is not a list of `dim` numbers.
@@ -194,7 +197,7 @@ fn vehicle_table<'py>(
     py: Python<'py>,
     vehicles: &Bound<'py, PyAny>,
     dim: usize,
-) -> PyResult<Option<(Bound<'py, PyList>, Bound<'py, PyArray2<f64>>)>> {
+) -> PyResult<Option<VehicleTable<'py>>> {
     let Ok(vehicles) = vehicles.cast_exact::<PyList>() else {
         return Ok(None);
     };
