@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import orjson
@@ -135,3 +136,121 @@ def test_random_formations_round_trip_on_both_paths(
             assert g.to_dict() == f.to_dict()
             assert g.to_arrays()[1].tobytes() == f.to_arrays()[1].tobytes()
             assert [type(v) for v in g.vehicles] == [type(v) for v in f.vehicles]
+
+
+def _document(n: int = 12, **changes: Any) -> dict[str, Any]:
+    """A valid document of ``n`` vehicles (ids 0..n-1, a path of links), then ``changes``."""
+    doc: dict[str, Any] = {
+        "format": "closeranks.formation/1",
+        "dim": 2,
+        "vehicles": [{"id": i, "position": [float(i), 0.5 * i]} for i in range(n)],
+        "links": [[i, i + 1] for i in range(n - 1)],
+    }
+    for path, value in changes.items():  # "vehicles.11.position": [...]
+        *keys, last = path.split(".")
+        target: Any = doc
+        for k in keys:
+            target = target[int(k)] if isinstance(target, list) else target[k]
+        if isinstance(target, list):
+            target[int(last)] = value
+        else:
+            target[last] = value
+    return doc
+
+
+# Corrupted files, the bad entry late in the file (the array-level passes stop there
+# and hand over to the element-wise walk), and the message that names it.
+CORRUPTED = {
+    "bool coordinate": (
+        _document(**{"vehicles.11.position": [1.0, True]}),
+        "vehicles[11].position must be a list of 2 numbers, got [1.0, True]",
+    ),
+    "string coordinate": (
+        _document(**{"vehicles.11.position": [1.0, "2"]}),
+        "vehicles[11].position must be a list of 2 numbers",
+    ),
+    "three coordinates": (
+        _document(**{"vehicles.11.position": [1.0, 2.0, 3.0]}),
+        "vehicles[11].position has 3 coordinates; dim is 2",
+    ),
+    "coordinate beyond the bound": (
+        _document(**{"vehicles.11.position": [1e200, 0.0]}),
+        "vehicles[11].position has the coordinate 1e+200, beyond +-1e+150",
+    ),
+    "integer coordinate too large for a float": (
+        _document(**{"vehicles.11.position": [10**400, 0]}),
+        "vehicles[11].position has a coordinate too large for a float",
+    ),
+    "vehicle that is a list": (
+        _document(**{"vehicles.11": [11, [0.0, 0.0]]}),
+        'vehicles[11] must be an object with "id" and "position"',
+    ),
+    "vehicle without a position": (_document(**{"vehicles.11": {"id": 11}}), 'vehicles[11] has no "position"'),
+    "bool id": (_document(**{"vehicles.11.id": True}), "vehicles[11].id: vehicle id True is a bool"),
+    "duplicate id": (_document(**{"vehicles.11.id": 3}), "vehicles[11]: duplicate vehicle id 3 (also vehicles[3])"),
+    "link with a bool end": (
+        _document(**{"links.10": [10, True]}),
+        "links[10]: link [10, True] names vehicle True, a bool",
+    ),
+    "link with a float end": (
+        _document(**{"links.10": [10, 11.0]}),
+        "links[10]: link [10, 11.0] names vehicle 11.0, a float",
+    ),
+    "link to a missing vehicle": (
+        _document(**{"links.10": [10, 12]}),
+        "links[10]: link [10, 12] names vehicle 12, which does not exist",
+    ),
+    "negative link end": (
+        _document(**{"links.10": [-1, 10]}),
+        "links[10]: link [-1, 10] names vehicle -1, which does not exist",
+    ),
+    "link of three": (_document(**{"links.10": [9, 10, 11]}), "links[10]: a link is a pair [id, id], got [9, 10, 11]"),
+    "self-link": (_document(**{"links.10": [10, 10]}), "links[10]: self-link of vehicle 10"),
+    "duplicated link": (_document(**{"links.10": [3, 2]}), "links[10]: duplicated link [3, 2] (also links[2])"),
+    "valid, ids out of order": (_document(**{"vehicles.0.id": 11, "vehicles.11.id": 0}), None),
+    "valid, integer coordinates and extra keys": (
+        _document(**{"vehicles.5": {"id": 5, "position": [5, -2], "x": 1}}),
+        None,
+    ),
+}
+
+
+def _outcome(path: Path) -> tuple[str, Any]:
+    try:
+        f = cr.Formation.load(path)
+    except cr.FormationFileError as exc:
+        return "refused", str(exc)
+    ids, pos, links = f.to_arrays()
+    return "loaded", (ids, pos.tobytes(), links.tolist())
+
+
+@pytest.mark.parametrize("name", list(CORRUPTED))
+def test_corrupted_files_are_refused_as_by_the_element_walk(name: str, tmp_path: Path) -> None:
+    doc, message = CORRUPTED[name]
+    path = tmp_path / "f.json"
+    path.write_text(json.dumps(doc))
+    fast = _outcome(path)
+    if message is None:
+        assert fast[0] == "loaded"
+    else:
+        assert fast[0] == "refused" and fast[1].startswith(f"{path}: {message}")
+    with pytest.MonkeyPatch.context() as mp:  # the passes of the core replaced by plain Python
+        mp.setattr(_core, "vehicle_table", lambda vehicles, dim: None)
+        mp.setattr(_core, "float_rows", lambda rows, width: _python_rows(rows, width, {float, int}, np.float64))
+        mp.setattr(_core, "int_rows", lambda rows, width: _python_rows(rows, width, {int}, np.int64))
+        mp.setattr(
+            _core,
+            "is_index_range",
+            lambda ids: [type(i) for i in ids] == [int] * len(ids) and ids == [*range(len(ids))],
+        )
+        assert _outcome(path) == fast
+
+
+def _python_rows(rows: list[Any], width: int, types: set[type], dtype: type) -> np.ndarray | None:
+    """What the core's row passes compute, element by element."""
+    if not all(type(r) is list and len(r) == width and all(type(x) in types for x in r) for r in rows):
+        return None
+    try:
+        return np.array(rows, dtype=dtype).reshape(len(rows), width)
+    except OverflowError:
+        return None
