@@ -35,7 +35,7 @@ import gc
 import json
 import math
 import os
-from collections.abc import Hashable, Iterator, Sequence
+from collections.abc import Collection, Hashable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -178,9 +178,10 @@ def _pairs_via_dict(pairs: Sequence[Any], index: dict[Hashable, int], where: str
 
 
 def check_pairs(
-    idx: np.ndarray, index: dict[Hashable, int], where: str, duplicates: bool = True, errors: Refusals = FILE_ERRORS
+    idx: np.ndarray, index: Collection[Hashable], where: str, duplicates: bool = True, errors: Refusals = FILE_ERRORS
 ) -> None:
-    """Refuse self-links and (with ``duplicates``) duplicated links in an (m, 2) index array."""
+    """Refuse self-links and (with ``duplicates``) duplicated links in an (m, 2) index
+    array; ``index`` holds the ids in row order (a list, or a dict id -> row)."""
     if idx.shape[0] == 0:
         return
     ids = None
@@ -237,15 +238,16 @@ def parse(doc: Any, source: str = "formation") -> ParsedFormation:
         ids, coords = _vehicle_columns(vehicles, source)
         positions = _positions(coords, dim, source)
     range_ids = _is_range(ids)
-    index = dict(zip(ids, range(len(ids)))) if range_ids else _index(ids, source)
+    index = None if range_ids else _index(ids, source)
     links = doc.get("links", [])
     if not isinstance(links, list):
         raise FormationFileError(f'{source}: "links" must be a list of [id, id] pairs')
     idx = _range_links(links, len(ids)) if range_ids else None
     if idx is None:
+        index = dict(zip(ids, range(len(ids)))) if index is None else index
         idx = links_to_index(links, index, where=f"{source}: links", duplicates=False)
-    else:
-        check_pairs(idx, index, f"{source}: links", duplicates=False)
+    else:  # ids 0..n-1: no id -> row dict to build (a tenth of a load at 10^6)
+        check_pairs(idx, ids, f"{source}: links", duplicates=False)
     name = doc.get("name")
     if name is not None and not isinstance(name, str):
         raise FormationFileError(f'{source}: "name" must be a string')

@@ -147,7 +147,7 @@ class FormationState:
         """A new formation of class ``cls`` from validated parts (a file, a document);
         ``directed``: the rows of ``idx`` are (maintainer, other)."""
         new = object.__new__(cls)
-        new._init_state(dim, ids, {vid: i for i, vid in enumerate(ids)}, pos, idx, where=where, errors=errors)
+        new._init_state(dim, ids, dict(zip(ids, range(len(ids)))), pos, idx, where=where, errors=errors)
         if directed:
             new.set_maintainers(idx)
         new.name = name
