@@ -249,6 +249,11 @@ class Formation(FormationOperations):
         longer than ``max_size`` bytes (default 1 GiB; an input that never ends, such
         as a link to /dev/zero, is refused once that much has been read).
 
+        The whole file is validated first; then the formation is built with its
+        rigidity state at once, as ``Formation(positions, links)`` builds it (in 2D the
+        pebble game over every link: most of a load of a big formation, about 6 of 8 s
+        CPU at 10^6 vehicles). A link given twice is refused here, like any bad file.
+
         Raises
         ------
         FormationFileError
