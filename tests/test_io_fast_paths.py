@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import closeranks as cr
 from closeranks import _core
-from closeranks.io import writer
+from closeranks.io import fileformat, writer
 
 #: Formations above this many vehicles are written compact, by the array-level path; the
 #: tests lower the threshold (the real one is tested in test_fileformat_fast.py).
@@ -138,13 +138,15 @@ def test_random_formations_round_trip_on_both_paths(
             assert [type(v) for v in g.vehicles] == [type(v) for v in f.vehicles]
 
 
-def _document(n: int = 12, **changes: Any) -> dict[str, Any]:
-    """A valid document of ``n`` vehicles (ids 0..n-1, a path of links), then ``changes``."""
+def _document(n: int = 12, gapped: bool = False, **changes: Any) -> dict[str, Any]:
+    """A valid document of ``n`` vehicles (ids 0..n-1, or with ``gapped`` 3i + 1, as a
+    formation saved after losses; a path of links), then ``changes``."""
+    vid = (lambda i: 3 * i + 1) if gapped else (lambda i: i)
     doc: dict[str, Any] = {
         "format": "closeranks.formation/1",
         "dim": 2,
-        "vehicles": [{"id": i, "position": [float(i), 0.5 * i]} for i in range(n)],
-        "links": [[i, i + 1] for i in range(n - 1)],
+        "vehicles": [{"id": vid(i), "position": [float(i), 0.5 * i]} for i in range(n)],
+        "links": [[vid(i), vid(i + 1)] for i in range(n - 1)],
     }
     for path, value in changes.items():  # "vehicles.11.position": [...]
         *keys, last = path.split(".")
@@ -207,6 +209,32 @@ CORRUPTED = {
     "link of three": (_document(**{"links.10": [9, 10, 11]}), "links[10]: a link is a pair [id, id], got [9, 10, 11]"),
     "self-link": (_document(**{"links.10": [10, 10]}), "links[10]: self-link of vehicle 10"),
     "duplicated link": (_document(**{"links.10": [3, 2]}), "links[10]: duplicated link [3, 2] (also links[2])"),
+    "gapped ids, a duplicate": (
+        _document(gapped=True, **{"vehicles.11.id": 4}),
+        "vehicles[11]: duplicate vehicle id 4 (also vehicles[1])",
+    ),
+    "gapped ids, a string id": (
+        _document(gapped=True, **{"vehicles.11.id": "x"}),
+        "links[10]: link [31, 34] names vehicle 34, which does not exist",
+    ),
+    "gapped ids, a link to a missing vehicle": (
+        _document(gapped=True, **{"links.10": [31, 35]}),
+        "links[10]: link [31, 35] names vehicle 35, which does not exist",
+    ),
+    "gapped ids, a bool end": (
+        _document(gapped=True, **{"links.10": [True, 31]}),
+        "links[10]: link [True, 31] names vehicle True, a bool",
+    ),
+    "gapped ids, a self-link": (_document(gapped=True, **{"links.10": [31, 31]}), "links[10]: self-link of vehicle 31"),
+    "gapped ids, a duplicated link": (
+        _document(gapped=True, **{"links.10": [10, 7]}),
+        "links[10]: duplicated link [10, 7] (also links[2])",
+    ),
+    "gapped ids, an id beyond 64 bits": (
+        _document(gapped=True, **{"vehicles.11.id": 2**64, "links.10": [31, 2**64]}),
+        None,
+    ),
+    "valid, gapped ids": (_document(gapped=True), None),
     "valid, ids out of order": (_document(**{"vehicles.0.id": 11, "vehicles.11.id": 0}), None),
     "valid, integer coordinates and extra keys": (
         _document(**{"vehicles.5": {"id": 5, "position": [5, -2], "x": 1}}),
@@ -230,8 +258,10 @@ def test_corrupted_files_are_refused_as_by_the_element_walk(name: str, tmp_path:
     path = tmp_path / "f.json"
     path.write_text(json.dumps(doc))
     fast = _outcome(path)
-    if message is None:
+    if message is None:  # the links mapped to rows as the id -> row dict maps them
         assert fast[0] == "loaded"
+        index = {v["id"]: i for i, v in enumerate(doc["vehicles"])}
+        np.testing.assert_array_equal(fileformat.read(path).links, fileformat.links_to_index(doc["links"], index))
     else:
         assert fast[0] == "refused" and fast[1].startswith(f"{path}: {message}")
     with pytest.MonkeyPatch.context() as mp:  # the passes of the core replaced by plain Python

@@ -238,15 +238,19 @@ def parse(doc: Any, source: str = "formation") -> ParsedFormation:
         ids, coords = _vehicle_columns(vehicles, source)
         positions = _positions(coords, dim, source)
     range_ids = _is_range(ids)
-    index = None if range_ids else _index(ids, source)
+    int_ids = None if range_ids else _int_ids(ids)
+    index = None if range_ids or int_ids is not None else _index(ids, source)
     links = doc.get("links", [])
     if not isinstance(links, list):
         raise FormationFileError(f'{source}: "links" must be a list of [id, id] pairs')
-    idx = _range_links(links, len(ids)) if range_ids else None
+    if range_ids:
+        idx = _range_links(links, len(ids))
+    else:
+        idx = None if int_ids is None else _int_links(links, int_ids)
     if idx is None:
         index = dict(zip(ids, range(len(ids)))) if index is None else index
         idx = links_to_index(links, index, where=f"{source}: links", duplicates=False)
-    else:  # ids 0..n-1: no id -> row dict to build (a tenth of a load at 10^6)
+    else:  # no id -> row dict to build (a tenth of a load at 10^6)
         check_pairs(idx, ids, f"{source}: links", duplicates=False)
     name = doc.get("name")
     if name is not None and not isinstance(name, str):
@@ -375,6 +379,33 @@ def _range_links(links: list[Any], n: int) -> np.ndarray | None:
     if arr is None or ((arr < 0) | (arr >= n)).any():
         return None
     return arr
+
+
+def _int_ids(ids: list[Any]) -> np.ndarray | None:
+    """Distinct int ids within 64 bits (a formation saved after losses) as an array; None
+    for anything else, so :func:`_index` checks the ids one by one and names the problem."""
+    if not set(map(type, ids)) <= {int}:
+        return None
+    try:
+        arr: np.ndarray = np.fromiter(ids, dtype=np.int64, count=len(ids))
+    except OverflowError:
+        return None
+    ordered = np.sort(arr)
+    return None if (ordered[1:] == ordered[:-1]).any() else arr
+
+
+def _int_links(links: list[Any], ids: np.ndarray) -> np.ndarray | None:
+    """Links as row indices when every end is an int id of ``ids`` (distinct), by a
+    binary search over the sorted ids instead of a dict lookup per end (four times
+    faster at 10^6 vehicles); None when anything is off, so the element-wise path can
+    name the entry."""
+    ends = _table(links, 2, integers=True)
+    if ends is None or ids.size == 0:
+        return None if ends is None or ends.size else ends
+    order = np.argsort(ids)
+    ordered = ids[order]
+    at = np.minimum(np.searchsorted(ordered, ends), ids.size - 1)
+    return order[at] if (ordered[at] == ends).all() else None
 
 
 #: Largest formation file :func:`read` reads by default (bytes): 1 GiB, about ten
