@@ -35,16 +35,16 @@ import gc
 import json
 import math
 import os
-from collections.abc import Hashable, Iterator, Sequence
+from collections.abc import Collection, Hashable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from itertools import chain
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import orjson
 
+from .. import _core
 from ..errors import FormationError, FormationFileError, InvalidLinkError, UnknownVehicleError
 from ..validation import MAX_COORDINATE
 
@@ -178,9 +178,10 @@ def _pairs_via_dict(pairs: Sequence[Any], index: dict[Hashable, int], where: str
 
 
 def check_pairs(
-    idx: np.ndarray, index: dict[Hashable, int], where: str, duplicates: bool = True, errors: Refusals = FILE_ERRORS
+    idx: np.ndarray, index: Collection[Hashable], where: str, duplicates: bool = True, errors: Refusals = FILE_ERRORS
 ) -> None:
-    """Refuse self-links and (with ``duplicates``) duplicated links in an (m, 2) index array."""
+    """Refuse self-links and (with ``duplicates``) duplicated links in an (m, 2) index
+    array; ``index`` holds the ids in row order (a list, or a dict id -> row)."""
     if idx.shape[0] == 0:
         return
     ids = None
@@ -230,31 +231,27 @@ def parse(doc: Any, source: str = "formation") -> ParsedFormation:
     vehicles = doc.get("vehicles")
     if not isinstance(vehicles, list):
         raise FormationFileError(f'{source}: "vehicles" must be a list of {{"id", "position"}} objects')
-    ids: list[Hashable] = []
-    coords: list[Any] = []
-    try:
-        ids = [v["id"] for v in vehicles]
-        coords = [v["position"] for v in vehicles]
-    except (TypeError, KeyError):
-        for i, v in enumerate(vehicles):
-            if not isinstance(v, dict):
-                raise FormationFileError(
-                    f'{source}: vehicles[{i}] must be an object with "id" and "position"'
-                ) from None
-            for key in ("id", "position"):
-                if key not in v:
-                    raise FormationFileError(f'{source}: vehicles[{i}] has no "{key}"') from None
-    positions = _positions(coords, dim, source)
+    table = _core.vehicle_table(vehicles, dim)  # one pass, or None for anything unusual
+    if table is not None and _within_bounds(table[1]):
+        ids, positions = table
+    else:
+        ids, coords = _vehicle_columns(vehicles, source)
+        positions = _positions(coords, dim, source)
     range_ids = _is_range(ids)
-    index = dict(zip(ids, range(len(ids)))) if range_ids else _index(ids, source)
+    int_ids = None if range_ids else _int_ids(ids)
+    index = None if range_ids or int_ids is not None else _index(ids, source)
     links = doc.get("links", [])
     if not isinstance(links, list):
         raise FormationFileError(f'{source}: "links" must be a list of [id, id] pairs')
-    idx = _range_links(links, len(ids)) if range_ids else None
-    if idx is None:
-        idx = links_to_index(links, index, where=f"{source}: links", duplicates=False)
+    if range_ids:
+        idx = _range_links(links, len(ids))
     else:
-        check_pairs(idx, index, f"{source}: links", duplicates=False)
+        idx = None if int_ids is None else _int_links(links, int_ids)
+    if idx is None:
+        index = dict(zip(ids, range(len(ids)))) if index is None else index
+        idx = links_to_index(links, index, where=f"{source}: links", duplicates=False)
+    else:  # no id -> row dict to build (a tenth of a load at 10^6)
+        check_pairs(idx, ids, f"{source}: links", duplicates=False)
     name = doc.get("name")
     if name is not None and not isinstance(name, str):
         raise FormationFileError(f'{source}: "name" must be a string')
@@ -290,27 +287,43 @@ def _check_depth(value: Any, where: str) -> None:
             stack.extend((x, depth + 1) for x in (v.values() if isinstance(v, dict) else v))
 
 
-def _table(rows: list[Any], width: int, types: set[type], dtype: type) -> np.ndarray | None:
-    """``rows`` as a (len(rows), width) array when every row is a list of ``width``
-    values whose types are all in ``types``, else None. The checks and the copy run in
-    C loops (``np.fromiter``, three times faster than ``np.array`` on nested lists);
-    the type check comes first because NumPy alone would read true as 1 and "0.5" as 0.5."""
-    if not rows:
-        return np.empty((0, width), dtype=dtype)
+def _table(rows: list[Any], width: int, integers: bool) -> np.ndarray | None:
+    """``rows`` as a (len(rows), width) array (int64 with ``integers``, else float64) when
+    every row is a list of ``width`` ints (or, without ``integers``, ints and floats),
+    else None. One pass in the core that checks each type exactly, because NumPy alone
+    would read true as 1 and "0.5" as 0.5 (a third of a load at 10^6 vehicles as
+    Python-level type checks and ``np.fromiter``)."""
+    return _core.int_rows(rows, width) if integers else _core.float_rows(rows, width)
+
+
+def _vehicle_columns(vehicles: list[Any], source: str) -> tuple[list[Hashable], list[Any]]:
+    """The ids and the positions of the vehicle objects, as they are; refuses a vehicle
+    that is not an object or lacks a key."""
+    ids: list[Hashable] = []
+    coords: list[Any] = []
     try:
-        if set(map(type, rows)) != {list} or set(map(len, rows)) != {width}:
-            return None
-        if not set(map(type, chain.from_iterable(rows))) <= types:
-            return None
-        flat: np.ndarray = np.fromiter(chain.from_iterable(rows), dtype=dtype, count=width * len(rows))
-    except (TypeError, ValueError, OverflowError):
-        return None
-    return flat.reshape(len(rows), width)
+        ids = [v["id"] for v in vehicles]
+        coords = [v["position"] for v in vehicles]
+    except (TypeError, KeyError):
+        for i, v in enumerate(vehicles):
+            if not isinstance(v, dict):
+                raise FormationFileError(
+                    f'{source}: vehicles[{i}] must be an object with "id" and "position"'
+                ) from None
+            for key in ("id", "position"):
+                if key not in v:
+                    raise FormationFileError(f'{source}: vehicles[{i}] has no "{key}"') from None
+    return ids, coords
+
+
+def _within_bounds(positions: np.ndarray) -> bool:
+    """Whether every coordinate is finite and within +-MAX_COORDINATE."""
+    return positions.size == 0 or bool(np.isfinite(positions).all() and np.abs(positions).max() <= MAX_COORDINATE)
 
 
 def _positions(coords: list[Any], dim: int, source: str) -> np.ndarray:
-    arr = _table(coords, dim, {float, int}, np.float64)
-    if arr is not None and (arr.size == 0 or (np.isfinite(arr).all() and np.abs(arr).max() <= MAX_COORDINATE)):
+    arr = _table(coords, dim, integers=False)
+    if arr is not None and _within_bounds(arr):
         return arr
     for i, c in enumerate(coords):
         where = f"{source}: vehicles[{i}].position"
@@ -356,16 +369,43 @@ def _index(ids: list[Any], source: str) -> dict[Hashable, int]:
 
 def _is_range(ids: list[Any]) -> bool:
     """Ids exactly 0..n-1 as ints (the common file): valid and distinct, no per-id work."""
-    return set(map(type, ids)) <= {int} and ids == list(range(len(ids)))
+    return _core.is_index_range(ids)
 
 
 def _range_links(links: list[Any], n: int) -> np.ndarray | None:
     """Links as row indices when every end is an int id in 0..n-1 (ids 0..n-1), in C
     loops; None when anything is off, so the element-wise path can name the entry."""
-    arr = _table(links, 2, {int}, np.int64)
+    arr = _table(links, 2, integers=True)
     if arr is None or ((arr < 0) | (arr >= n)).any():
         return None
     return arr
+
+
+def _int_ids(ids: list[Any]) -> np.ndarray | None:
+    """Distinct int ids within 64 bits (a formation saved after losses) as an array; None
+    for anything else, so :func:`_index` checks the ids one by one and names the problem."""
+    if not set(map(type, ids)) <= {int}:
+        return None
+    try:
+        arr: np.ndarray = np.fromiter(ids, dtype=np.int64, count=len(ids))
+    except OverflowError:
+        return None
+    ordered = np.sort(arr)
+    return None if (ordered[1:] == ordered[:-1]).any() else arr
+
+
+def _int_links(links: list[Any], ids: np.ndarray) -> np.ndarray | None:
+    """Links as row indices when every end is an int id of ``ids`` (distinct), by a
+    binary search over the sorted ids instead of a dict lookup per end (four times
+    faster at 10^6 vehicles); None when anything is off, so the element-wise path can
+    name the entry."""
+    ends = _table(links, 2, integers=True)
+    if ends is None or ids.size == 0:
+        return None if ends is None or ends.size else ends
+    order = np.argsort(ids)
+    ordered = ids[order]
+    at = np.minimum(np.searchsorted(ordered, ends), ids.size - 1)
+    return order[at] if (ordered[at] == ends).all() else None
 
 
 #: Largest formation file :func:`read` reads by default (bytes): 1 GiB, about ten

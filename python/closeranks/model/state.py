@@ -147,7 +147,7 @@ class FormationState:
         """A new formation of class ``cls`` from validated parts (a file, a document);
         ``directed``: the rows of ``idx`` are (maintainer, other)."""
         new = object.__new__(cls)
-        new._init_state(dim, ids, {vid: i for i, vid in enumerate(ids)}, pos, idx, where=where, errors=errors)
+        new._init_state(dim, ids, dict(zip(ids, range(len(ids)))), pos, idx, where=where, errors=errors)
         if directed:
             new.set_maintainers(idx)
         new.name = name
@@ -293,6 +293,11 @@ class FormationState:
         """Internal API: the vehicles in ``slots`` (e.g. ``fw.neighbors(s).tolist()``)."""
         ids = self._ids
         return [ids[s] for s in slots]
+
+    def _live_ids(self, slots: np.ndarray) -> list[Any]:
+        """The ids in the live ``slots`` (ascending, as ``fw.vertices()``): a copy of the
+        id list when no slot is dead (a tenth of a save at 10^6 vehicles otherwise)."""
+        return list(self._ids) if slots.size == len(self._ids) else self.ids_at(slots.tolist())
 
     def links_at(self, pairs: Iterable[Sequence[int]]) -> list[tuple[Any, Any]]:
         """Internal API: slot pairs as id pairs."""
