@@ -140,3 +140,21 @@ def is_index_range(values: Any) -> bool:
 def vehicle_table(vehicles: Any, dim: int) -> tuple[list[Any], npt.NDArray[np.float64]] | None:
     """The ``"id"`` values and the ``"position"`` rows of a list of vehicle dicts; None
     when anything is not exactly that."""
+
+class LUFactors:
+    """The factors ``L`` (unit lower triangular: its stored diagonal is ignored) and
+    ``U`` of an LU, in compressed sparse columns with their diagonals."""
+
+    def __init__(
+        self,
+        l_indptr: npt.NDArray[np.int64],
+        l_indices: _U32,
+        l_values: npt.NDArray[np.float64],
+        u_indptr: npt.NDArray[np.int64],
+        u_indices: _U32,
+        u_values: npt.NDArray[np.float64],
+    ) -> None: ...
+    def solve(self, b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``(L U)^-1 B`` for a C-contiguous block ``B`` of shape ``(n, k)``."""
+    def solve_transposed(self, b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``(L U)^-T B`` for a C-contiguous block ``B`` of shape ``(n, k)``."""

@@ -24,6 +24,7 @@ mod pebbling;
 pub mod redundancy;
 pub mod robustness;
 pub mod stress;
+pub mod triangular;
 
 pub use error::{CoreError, Result};
 pub use graph::{edge_key, Graph};

@@ -17,6 +17,8 @@ mod analysis;
 
 mod text;
 
+mod numeric;
+
 use closeranks_core::framework::{Framework as CoreFramework, Oracle};
 use closeranks_core::henneberg::{self, Step};
 use closeranks_core::memory::{check_fits, with_capacity};
@@ -544,5 +546,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     operations::register(m)?;
     analysis::register(m)?;
     text::register(m)?;
+    numeric::register(m)?;
     Ok(())
 }

@@ -60,6 +60,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .. import _core
 from .._deps import lazy
 from .matrix import orthonormal
 from .spectrum import ritz
@@ -148,23 +149,30 @@ def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
 
 class _PinnedLU:
     """LU of ``M[rows][:, cols]``; solves with ``M`` or ``M^T``, with ``refine`` steps of
-    iterative refinement (residual from ``M`` itself) each."""
+    iterative refinement (residual from ``M`` itself) each.
+
+    SuperLU factors (``Pr A Pc = L U``); the triangular solves run in the core
+    (:class:`closeranks._core.LUFactors`), which passes over the factors once for a
+    whole block of vectors where SuperLU's own solve takes them one at a time.
+    """
 
     def __init__(self, M: sp.csr_array, rows: np.ndarray, cols: np.ndarray, **options: object) -> None:
-        self.lu = spla.splu(M[rows][:, cols].tocsc(), **options)
+        lu = spla.splu(M[rows][:, cols].tocsc(), **options)
+        self.factors = _core_factors(lu.L, lu.U)
         self.M, self.Mt = M, M.T.tocsr()
-        self.rows, self.cols = rows, cols
+        N = M.shape[0]
+        # Composite permutations: A = M[rows][:, cols] = Pr^T L U Pc^T.
+        self.into, self.out = np.empty(N, np.int64), np.empty(N, np.int64)
+        self.into[lu.perm_r], self.out[cols] = rows, lu.perm_c
+        self.into_t, self.out_t = np.empty(N, np.int64), np.empty(N, np.int64)
+        self.into_t[lu.perm_c], self.out_t[rows] = cols, lu.perm_r
         self.refine = 0
 
     def _once(self, b: np.ndarray) -> np.ndarray:
-        x = np.empty_like(b)
-        x[self.cols] = self.lu.solve(np.ascontiguousarray(b[self.rows]))
-        return x
+        return self.factors.solve(np.ascontiguousarray(b[self.into]))[self.out]
 
     def _once_transposed(self, c: np.ndarray) -> np.ndarray:
-        y = np.empty_like(c)
-        y[self.rows] = self.lu.solve(np.ascontiguousarray(c[self.cols]), trans="T")
-        return y
+        return self.factors.solve_transposed(np.ascontiguousarray(c[self.into_t]))[self.out_t]
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         x = self._once(b)
@@ -177,6 +185,12 @@ class _PinnedLU:
         for _ in range(self.refine):
             y += self._once_transposed(c - self.Mt @ y)
         return y
+
+
+def _core_factors(L: sp.csc_matrix, U: sp.csc_matrix) -> _core.LUFactors:
+    """SuperLU's ``L`` (unit diagonal) and ``U`` as the core's factors."""
+    parts = [(m.indptr.astype(np.int64), m.indices.astype(np.uint32), m.data.astype(np.float64)) for m in (L, U)]
+    return _core.LUFactors(*parts[0], *parts[1])
 
 
 def _factor(M: sp.csr_array, positions: np.ndarray, links: np.ndarray) -> _PinnedLU:
