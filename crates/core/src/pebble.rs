@@ -871,6 +871,53 @@ mod tests {
         assert_eq!(g.free_pebbles(), 2 * n as usize - r);
     }
 
+    /// A geometric Henneberg formation over-braced by random links and with a tenth
+    /// of its links dropped (flexible, with redundant pieces), fed in Hilbert order
+    /// (the bulk load's) and in a random order: which edges each game keeps as
+    /// independent differs, the rank, rigid components and circuits do not (they are
+    /// the matroid's: Laman 1970, decided by the pebble game, Jacobs & Hendrickson 1997).
+    #[test]
+    fn hilbert_and_random_orders_give_the_same_answers() {
+        let n = 4000usize;
+        let built =
+            crate::henneberg::random_henneberg(n, 2, 0.3, true, 5, &Interrupt::never()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let mut edges: Vec<(u32, u32)> = built
+            .edges
+            .iter()
+            .copied()
+            .filter(|_| !rng.random_bool(0.1))
+            .collect();
+        let mut have: std::collections::HashSet<(u32, u32)> = edges.iter().copied().collect();
+        while edges.len() < built.edges.len() + 200 {
+            let (u, v) = (rng.random_range(0..n as u32), rng.random_range(0..n as u32));
+            if u != v && have.insert(edge_key(u, v)) {
+                edges.push(edge_key(u, v));
+            }
+        }
+        let mut shuffled: Vec<usize> = (0..edges.len()).collect();
+        for i in (1..shuffled.len()).rev() {
+            shuffled.swap(i, rng.random_range(0..=i));
+        }
+        let play = |order: &[usize]| {
+            let mut g = Game::new();
+            g.add_vertices(n);
+            let kept = order
+                .iter()
+                .filter(|&&i| g.add_edge(edges[i].0, edges[i].1).unwrap())
+                .count();
+            assert_eq!(kept, g.rank());
+            (g.rank(), g.rigid_components(), g.redundant_edges())
+        };
+        let want = play(&crate::order::hilbert_edge_order(&built.points, &edges));
+        assert!(
+            want.0 < 2 * n - 3,
+            "a tenth of the links dropped leaves it flexible"
+        );
+        assert!(want.0 < edges.len(), "some links are redundant");
+        assert_eq!(play(&shuffled), want);
+    }
+
     #[test]
     fn henneberg_isostatic_graph_is_fast_and_rigid() {
         // Vertex additions and link splits with uniform choices.

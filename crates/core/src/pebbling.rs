@@ -5,7 +5,9 @@
 //! stops at, so the walk itself is written once.
 //!
 //! Every live slot holds two pebbles. Each independent edge is directed and covered by
-//! one pebble of its tail, so `out-degree + free pebbles = 2` at every live slot.
+//! one pebble of its tail, so `out-degree + free pebbles = 2` at every live slot: a
+//! slot's free pebbles are its empty out-places, and a record is 16 bytes (four to a
+//! cache line, one line per search step).
 
 use crate::error::Result;
 use crate::memory::{check_slots, filled, grow};
@@ -39,22 +41,25 @@ pub(crate) enum Search {
 
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    /// Heads of the independent edges leaving this slot (`NONE` marks an empty place).
+    /// Heads of the independent edges leaving this slot (`NONE` marks an empty place,
+    /// where a free pebble lies).
     out: [u32; 2],
     /// Search stamp and the predecessor on the search tree.
     seen: u32,
     parent: u32,
-    /// Free pebbles (0 for dead slots).
-    free: u8,
-    alive: bool,
+}
+
+impl Node {
+    /// Free pebbles of a live slot: its empty out-places.
+    fn free(&self) -> u8 {
+        u8::from(self.out[0] == NONE) + u8::from(self.out[1] == NONE)
+    }
 }
 
 const NEW_NODE: Node = Node {
     out: [NONE, NONE],
     seen: 0,
     parent: NONE,
-    free: 2,
-    alive: true,
 };
 
 /// Round marks of a rigid-component search: slot `x` is known to be inside the
@@ -85,6 +90,8 @@ impl Marks {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Pebbling {
     nodes: Vec<Node>,
+    /// Live slots (searches never read it: dead slots have no edges).
+    alive: Vec<bool>,
     stamp: u32,
     queue: Vec<u32>,
 }
@@ -93,12 +100,15 @@ impl Pebbling {
     /// Adds `count` live slots with two free pebbles each.
     pub(crate) fn add_slots(&mut self, count: usize) -> Result<()> {
         check_slots(self.nodes.len(), count)?;
-        grow(&mut self.nodes, count, NEW_NODE)
+        crate::memory::reserve(&mut self.alive, count)?;
+        grow(&mut self.nodes, count, NEW_NODE)?;
+        grow(&mut self.alive, count, true)
     }
 
     /// Reserves room for `count` more slots (so that adding them cannot fail).
     pub(crate) fn reserve_slots(&mut self, count: usize) -> Result<()> {
-        crate::memory::reserve(&mut self.nodes, count)
+        crate::memory::reserve(&mut self.nodes, count)?;
+        crate::memory::reserve(&mut self.alive, count)
     }
 
     pub(crate) fn n_slots(&self) -> usize {
@@ -106,11 +116,16 @@ impl Pebbling {
     }
 
     pub(crate) fn is_alive(&self, v: u32) -> bool {
-        self.nodes.get(v as usize).is_some_and(|x| x.alive)
+        self.alive.get(v as usize).copied().unwrap_or(false)
     }
 
+    /// Free pebbles of `v` (0 for a dead slot).
     pub(crate) fn free(&self, v: u32) -> u8 {
-        self.nodes[v as usize].free
+        if self.alive[v as usize] {
+            self.nodes[v as usize].free()
+        } else {
+            0
+        }
     }
 
     /// Heads of the independent edges leaving `v` (`NONE` for an empty place).
@@ -121,29 +136,29 @@ impl Pebbling {
     /// Kills the live slot `v`, whose edges are all gone; returns the free pebbles it
     /// took with it (2).
     pub(crate) fn kill(&mut self, v: u32) -> u8 {
-        let node = &mut self.nodes[v as usize];
-        node.alive = false;
-        std::mem::take(&mut node.free)
+        let took = self.free(v);
+        self.alive[v as usize] = false;
+        took
     }
 
     /// Brings the dead slot `v` back with two free pebbles; false if it is not dead.
     pub(crate) fn revive(&mut self, v: u32) -> bool {
-        match self.nodes.get_mut(v as usize) {
-            Some(node) if !node.alive => {
-                *node = Node {
-                    seen: node.seen,
-                    ..NEW_NODE
-                };
-                true
-            }
-            _ => false,
+        if self.alive.get(v as usize) != Some(&false) {
+            return false;
         }
+        self.alive[v as usize] = true;
+        let node = &mut self.nodes[v as usize];
+        *node = Node {
+            seen: node.seen,
+            ..NEW_NODE
+        };
+        true
     }
 
     /// Covers the edge `tail -> head` with a free pebble of `tail`.
     pub(crate) fn cover(&mut self, tail: u32, head: u32) {
         let node = &mut self.nodes[tail as usize];
-        node.free -= 1;
+        debug_assert!(node.free() > 0, "no free pebble on {tail}");
         let j = usize::from(node.out[0] != NONE);
         node.out[j] = head;
     }
@@ -158,7 +173,6 @@ impl Pebbling {
             return false;
         };
         node.out[k] = NONE;
-        node.free += 1;
         true
     }
 
@@ -213,7 +227,7 @@ impl Pebbling {
                 let node = &mut self.nodes[y as usize];
                 node.seen = s;
                 node.parent = x;
-                match visit(y, node.free) {
+                match visit(y, node.free()) {
                     Visit::Skip => {}
                     Visit::Enter => self.queue.push(y),
                     Visit::Stop => return Search::Stopped(y),
@@ -241,7 +255,6 @@ impl Pebbling {
 
     /// Moves a free pebble of `to` back to `from` by reversing the parent path.
     fn reverse_path(&mut self, from: u32, to: u32) {
-        self.nodes[to as usize].free -= 1;
         let mut c = to;
         while c != from {
             let p = self.nodes[c as usize].parent;
@@ -253,7 +266,6 @@ impl Pebbling {
             oc[j] = p;
             c = p;
         }
-        self.nodes[from as usize].free += 1;
     }
 
     /// Tries to hold `need` (3 or 4) free pebbles on {u, v}: two on u if it can (never
@@ -275,14 +287,15 @@ impl Pebbling {
         budget: &mut usize,
     ) -> Option<bool> {
         let (ui, vi) = (u as usize, v as usize);
-        while self.nodes[ui].free < 2 && self.nodes[ui].free + self.nodes[vi].free < need {
+        let on = |p: &Self, i: usize| p.nodes[i].free();
+        while on(self, ui) < 2 && on(self, ui) + on(self, vi) < need {
             match self.find_pebble(u, v, budget) {
                 Search::Stopped(_) => {}
                 Search::Exhausted => break,
                 Search::OutOfBudget => return None,
             }
         }
-        while self.nodes[ui].free + self.nodes[vi].free < need {
+        while on(self, ui) + on(self, vi) < need {
             match self.find_pebble(v, u, budget) {
                 Search::Stopped(_) => {}
                 Search::Exhausted => return Some(false),
@@ -296,7 +309,7 @@ impl Pebbling {
     /// Vertices marked inside in round `r` reach none; vertices marked outside reach
     /// one. On failure the vertices it reached are left in [`queued`](Self::queued).
     fn reaches_pebble(&mut self, w: u32, pinned: [u32; 2], r: u32, marks: &Marks) -> bool {
-        if self.nodes[w as usize].free > 0 {
+        if self.nodes[w as usize].free() > 0 {
             return true;
         }
         let mut unlimited = usize::MAX;
@@ -385,11 +398,29 @@ mod tests {
         true
     }
 
-    /// Every live slot: out-degree + free pebbles = 2.
-    fn balanced(p: &Pebbling) -> bool {
-        (0..p.n_slots() as u32)
-            .filter(|&v| p.is_alive(v))
-            .all(|v| p.out(v).iter().filter(|&&h| h != NONE).count() + p.free(v) as usize == 2)
+    /// The directed edges are the inserted edges, each once (so every independent
+    /// edge is covered by exactly one pebble of its tail).
+    fn balanced(p: &Pebbling, g: &Adj) -> bool {
+        let key = |a: u32, b: u32| (a.min(b), a.max(b));
+        let mut directed: Vec<(u32, u32)> = (0..p.n_slots() as u32)
+            .flat_map(|v| {
+                p.out(v)
+                    .into_iter()
+                    .filter(|&h| h != NONE)
+                    .map(move |h| key(v, h))
+            })
+            .collect();
+        let mut inserted: Vec<(u32, u32)> = (0..g.0.len() as u32)
+            .flat_map(|v| {
+                g.0[v as usize]
+                    .iter()
+                    .filter(move |&&w| v < w)
+                    .map(move |&w| (v, w))
+            })
+            .collect();
+        directed.sort_unstable();
+        inserted.sort_unstable();
+        directed == inserted
     }
 
     #[test]
@@ -399,14 +430,14 @@ mod tests {
         let (mut p, mut g) = fresh(4);
         for (u, v) in [(0, 1), (0, 2), (1, 2), (0, 3), (1, 3)] {
             assert!(insert(&mut p, &mut g, u, v), "({u}, {v}) is independent");
-            assert!(balanced(&p));
+            assert!(balanced(&p, &g));
         }
         assert!(!insert(&mut p, &mut g, 2, 3));
         // A refused insertion holds three pebbles on the pair, and the three free
         // pebbles of the rigid motions are all that is left.
         assert_eq!(p.free(2) + p.free(3), 3);
         assert_eq!((0..4).map(|v| u32::from(p.free(v))).sum::<u32>(), 3);
-        assert!(balanced(&p));
+        assert!(balanced(&p, &g));
     }
 
     #[test]
@@ -426,7 +457,7 @@ mod tests {
         let other = (0..3).find(|&v| v != holder).unwrap();
         let mut one = 0;
         assert_eq!(p.gather_limited(holder, other, 4, &mut one), None);
-        assert!(balanced(&p));
+        assert!(balanced(&p, &g));
         // Blocking every other vertex leaves nothing to find.
         let rest: Vec<u32> = (0..3).filter(|&v| v != holder).collect();
         let mut plenty = 10;
@@ -453,7 +484,7 @@ mod tests {
         let mut pendant = p.grow_component(&g, 2, 3, 2, &mut marks);
         pendant.sort_unstable();
         assert_eq!(pendant, vec![2, 3]);
-        assert!(balanced(&p));
+        assert!(balanced(&p, &g));
     }
 
     #[test]
