@@ -1,5 +1,6 @@
-"""The core's triangular solves on SuperLU's factors (closeranks.rigidity.pinned):
-the same solutions as SuperLU's own solve, and malformed factors refused cleanly."""
+"""The core's kernels of the margin (closeranks.rigidity.pinned): the triangular solves on
+SuperLU's factors give SuperLU's solutions, nested dissection gives an order, and
+malformed input is refused cleanly."""
 
 import numpy as np
 import pytest
@@ -58,3 +59,11 @@ def test_malformed_factors_are_refused_without_a_crash():
         _core.LUFactors(*good, *singular)
     with pytest.raises(cr.FormationError, match="block"):
         _core.LUFactors(*good, *good).solve(np.ones((4, 2)))
+
+
+def test_nested_dissection_is_an_order_and_refuses_bad_edges():
+    _, pos, links = cr.henneberg(400, 3, seed=2, history=False).to_arrays()
+    order = _core.nested_dissection(pos, links.astype(np.uint32), 32)
+    assert sorted(order.tolist()) == list(range(400))
+    with pytest.raises(cr.FormationError, match="beyond"):
+        _core.nested_dissection(pos, np.array([[0, 400]], np.uint32), 32)

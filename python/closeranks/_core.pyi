@@ -158,3 +158,8 @@ class LUFactors:
         """``(L U)^-1 B`` for a C-contiguous block ``B`` of shape ``(n, k)``."""
     def solve_transposed(self, b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """``(L U)^-T B`` for a C-contiguous block ``B`` of shape ``(n, k)``."""
+
+def nested_dissection(points: npt.NDArray[np.float64], edges: _U32, leaf: int) -> _U32:
+    """An elimination order of the vertices by geometric nested dissection (median
+    splits of the widest coordinate, minimum vertex covers as separators), parts of at
+    most ``leaf`` vertices left whole."""

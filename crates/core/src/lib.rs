@@ -6,6 +6,7 @@
 pub mod closing;
 pub mod components;
 pub mod connectivity;
+pub mod dissection;
 pub mod elimination;
 pub mod error;
 pub mod field;

@@ -1,12 +1,34 @@
-//! Binding of the sparse triangular solves of `closeranks_core::triangular`: the
-//! margin's inverse iteration runs them on the LU factors SuperLU computed, a whole
-//! block of vectors per pass over the factors.
+//! Binding of the numerical kernels of the margin: the nested dissection order of
+//! `closeranks_core::dissection`, and the sparse triangular solves of
+//! `closeranks_core::triangular` that the inverse iteration runs on the LU factors
+//! SuperLU computed, a whole block of vectors per pass over the factors.
 
+use closeranks_core::dissection;
 use closeranks_core::triangular::Triangular;
-use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 
-use super::{empty, invalid, to_py};
+use super::{array1, detached, empty, invalid, pairs, to_py};
+
+/// An elimination order of the vertices by geometric nested dissection, parts of at
+/// most `leaf` vertices left whole.
+#[pyfunction]
+fn nested_dissection<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+    edges: PyReadonlyArray2<'py, u32>,
+    leaf: usize,
+) -> PyResult<Bound<'py, PyArray1<u32>>> {
+    let dim = points.shape()[1];
+    let coords = points.as_array().iter().copied().collect::<Vec<f64>>();
+    let e = pairs(&edges)?;
+    let order = detached(py, |_| {
+        dissection::nested_dissection(dim, &coords, &e, leaf)
+    })?;
+    array1(py, &order)
+}
 
 /// The factors `L` (unit lower triangular) and `U` (upper triangular) of an LU.
 #[pyclass(frozen, module = "closeranks._core")]
@@ -104,5 +126,6 @@ impl LUFactors {
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<LUFactors>()
+    m.add_class::<LUFactors>()?;
+    m.add_function(wrap_pyfunction!(nested_dissection, m)?)
 }

@@ -254,7 +254,10 @@ def _count_stresses(R: sp.csr_array, smax: float, tl: float) -> tuple[int, bool]
 # needs only the smallest; measured, a block of 4 settles it in 3-6 steps, like 6 did).
 _PINNED_WANT, _PINNED_EXTRA = 1, 3
 _PINNED_STEPS = 60
-_PINNED_RTOL = 1e-10
+# Settled when a step changes the smallest value by less than this, relative: the changes
+# shrink about 10x a step (measured, n = 10^4), so what is left is ~1e-9, well inside the
+# 1e-6 of dense SVD (1e-10 cost two more steps, 0.1 s at 10^4 in 3D).
+_PINNED_RTOL = 1e-8
 # Above this many columns a flex found by the pinned path is not counted by the shifted
 # path (minutes at 2 10^5 columns): the rank is then an upper bound (rank_exact False).
 _COUNT_FLEXES_UP_TO = 50_000

@@ -87,29 +87,6 @@ _LEAF = 32
 _DIAG_PIVOT = 0.01
 
 
-def _cover(cut: sp.csr_array) -> tuple[np.ndarray, np.ndarray]:
-    """A minimum vertex cover of the bipartite graph ``cut`` (rows x columns), as two
-    masks: König's construction from a maximum matching (alternating paths from the
-    unmatched rows; the cover is the rows not reached and the columns reached)."""
-    rows, cols = cut.shape
-    col_of_row = csgraph.maximum_bipartite_matching(cut, perm_type="column")
-    matched = col_of_row >= 0
-    row_of_col = np.full(cols, -1)
-    row_of_col[col_of_row[matched]] = np.flatnonzero(matched)
-    in_z = ~matched
-    reached = np.zeros(cols, bool)
-    frontier = in_z.copy()
-    transposed = cut.T.tocsr()
-    while frontier.any():
-        new = (transposed @ frontier.astype(float) > 0) & ~reached
-        reached |= new
-        frontier = np.zeros(rows, bool)
-        frontier[row_of_col[new]] = True  # a reached column is matched (the matching is maximum)
-        frontier &= ~in_z
-        in_z |= frontier
-    return ~in_z, reached
-
-
 def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
     """An elimination order of the vehicles by geometric nested dissection.
 
@@ -117,7 +94,8 @@ def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
     vehicles meeting every link between the two halves (a minimum vertex cover of those
     links, thinner than either half's boundary when links reach past their nearest
     neighbours) is the separator, ordered after both halves, which are ordered the same
-    way down to parts of 32 vehicles.
+    way down to parts of 32 vehicles (in the core: the Python version of the same spent
+    0.2-0.4 s of a 3D margin at 10^4 vehicles in SciPy's overhead on small matrices).
 
     Examples
     --------
@@ -126,25 +104,9 @@ def nested_dissection(positions: np.ndarray, links: np.ndarray) -> np.ndarray:
     >>> sorted(order.tolist()) == list(range(80)), int(order[-1]) in (39, 40)
     (True, True)
     """
-    n = positions.shape[0]
-    ends = np.concatenate([links[:, 0], links[:, 1]])
-    adj = sp.csr_array((np.ones(ends.size), (ends, np.concatenate([links[:, 1], links[:, 0]]))), shape=(n, n))
-    order: list[np.ndarray] = []
-    stack = [np.arange(n)]
-    # Iterative, emitting in reverse (separator, second half, first half), reversed at the end.
-    while stack:
-        part = stack.pop()
-        if part.size <= _LEAF:
-            order.append(part)
-            continue
-        p = positions[part]
-        axis = int(np.argmax(p.max(axis=0) - p.min(axis=0)))
-        split = np.argpartition(p[:, axis], part.size // 2)
-        low, high = part[split[: part.size // 2]], part[split[part.size // 2 :]]
-        in_low, in_high = _cover(adj[low][:, high].tocsr())
-        order.append(np.concatenate([low[in_low], high[in_high]]))
-        stack.extend([low[~in_low], high[~in_high]])
-    return np.concatenate(order[::-1]) if order else np.zeros(0, np.int64)
+    pairs = np.ascontiguousarray(np.asarray(links).reshape(-1, 2), dtype=np.uint32)
+    points = np.ascontiguousarray(positions, dtype=np.float64)
+    return _core.nested_dissection(points, pairs, _LEAF).astype(np.int64)
 
 
 class _PinnedLU:
@@ -210,7 +172,9 @@ def _factor(M: sp.csr_array, positions: np.ndarray, links: np.ndarray) -> _Pinne
         cols,
         permc_spec="NATURAL",
         diag_pivot_thresh=_DIAG_PIVOT,
-        options={"SymmetricMode": True},
+        # No equilibration: the same pivots and fill here, 15% less time (rows and
+        # columns are already of one scale, R normalised to sigma_max = 1).
+        options={"SymmetricMode": True, "Equil": False},
     )
 
 
