@@ -30,17 +30,19 @@ path of :mod:`closeranks.rigidity.margin` decides.
 
 Where the time goes
 -------------------
-3D, ``n = 10^4``, vertex additions only (``split_probability=0``, relative margin
-5.7e-5), CPU time on a shared machine: the largest singular value 0.2 s, the nested
-dissection 0.2-0.3 s, SuperLU 1.0 s (4.3e6 non-zeros), each step of the iteration 0.1 s
-(a solve with ``M`` 0.035 s and with ``M^T`` 0.05 s for a block of 4). Its four smallest
-values are close (5.65, 6.27, 7.84, 9.41 e-5), so the iteration needs 12 steps, each
-shrinking the change of the smallest by about 10. It refines its solves only when that
-change stops shrinking (:func:`inverse_iteration`, ``stop_stalled``): refining after a
-fixed 8 steps tripled the cost of the last 4 (4.7 s -> 2.7-4.3 s in all, the margin the
-same to 1e-15). A larger block settles in fewer steps but costs more: SuperLU's solves
-grow about linearly with the block (block of 6: 9 steps, of 8: 8 steps, each 1.5-2x
-dearer).
+3D, ``n = 10^4``, vertex additions only (the default generator, relative margin 5.7e-5),
+on a shared machine: SuperLU's factorisation 1.0-1.4 s (4.3e6 non-zeros; without
+equilibration, which changed neither the pivots nor the fill, 15% less), the
+iteration 0.3-0.6 s, the largest singular value 0.07 s, the nested dissection 0.01 s
+(in the core; 0.2-0.4 s in Python, SciPy's overhead on small matrices). The solves run
+in the core on SuperLU's factors (:class:`closeranks._core.LUFactors`): four vectors
+per pass over the factors, 14 ms for a block of 4 where SuperLU's own solve, one
+vector at a time, took 64 ms. The four smallest values are close (5.65, 6.27, 7.84,
+9.41 e-5), so the iteration needs 10 steps, each shrinking the change of the smallest
+by about 10. It refines its solves only when that change stops shrinking
+(:func:`inverse_iteration`, ``stop_stalled``): refining after a fixed 8 steps tripled
+the cost of the last steps. A larger block settles in fewer steps but costs more (block
+of 6: 9 steps instead of 12 at a settling of 1e-10, each twice as dear).
 
 Tried and dropped: the supernodal sparse Cholesky of the Rust crate faer (0.24) of the
 pinned normal matrix ``M^T M`` in the same nested-dissection order factors in 1.0 s
