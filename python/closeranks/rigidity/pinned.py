@@ -153,8 +153,15 @@ class _PinnedLU:
 
 def _core_factors(L: sp.csc_matrix, U: sp.csc_matrix) -> _core.LUFactors:
     """SuperLU's ``L`` (unit diagonal) and ``U`` as the core's factors."""
-    parts = [(m.indptr.astype(np.int64), m.indices.astype(np.uint32), m.data.astype(np.float64)) for m in (L, U)]
-    return _core.LUFactors(*parts[0], *parts[1])
+    return _core.LUFactors(*_csc_arrays(L), *_csc_arrays(U))
+
+
+def _csc_arrays(m: sp.csc_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The arrays of ``m`` in the core's types, without copying the big ones (SciPy's
+    int32 row indices are viewed as uint32: a negative one would be out of range, and
+    the core refuses it)."""
+    indices = m.indices.view(np.uint32) if m.indices.dtype == np.int32 else m.indices.astype(np.uint32)
+    return m.indptr.astype(np.int64), indices, np.asarray(m.data, dtype=np.float64)
 
 
 def _factor(M: sp.csr_array, positions: np.ndarray, links: np.ndarray) -> _PinnedLU:
