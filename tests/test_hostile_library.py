@@ -83,7 +83,7 @@ BAD_CALLS = {
     "henneberg(seed='a')": lambda: cr.henneberg(10, seed="a"),
     "henneberg(seed=1.5)": lambda: cr.henneberg(10, seed=1.5),
     "henneberg(split_probability='a')": lambda: cr.henneberg(10, split_probability="a"),
-    "henneberg(split_probability=None)": lambda: cr.henneberg(10, split_probability=None),
+    "henneberg(split_probability=True)": lambda: cr.henneberg(10, split_probability=True),
     "henneberg(dim=3.0)": lambda: cr.henneberg(10, dim=3.0),
     "henneberg(dim=[])": lambda: cr.henneberg(10, dim=[]),
     "henneberg(n=2**70)": lambda: cr.henneberg(2**70),
