@@ -36,6 +36,7 @@ import numpy as np
 from .. import _core
 from ..errors import DegenerateError, FormationError
 from ..model import GENERIC_SEED, Formation
+from ..model.coords import check_dim
 from ..model.kinds import (
     DELAUNAY_KINDS,
     DELAUNAY_TRIANGULATION,
@@ -43,7 +44,6 @@ from ..model.kinds import (
     MINIMAL_DELAUNAY_TRIANGULATION,
     OLD_NAMES,
 )
-from ..model.state import check_dim
 from ..validation import check_int, check_seed
 from .conditioned import conditioned_edge_formation, nearest_attachment
 from .qhull import adjacency, as_points, pair_keys, simplex_edges, triangulate

@@ -18,7 +18,7 @@ import numpy as np
 from .. import _core
 from ..errors import FormationError, InvalidStepError
 from ..model import Formation
-from ..model.state import check_dim
+from ..model.coords import check_dim
 from ..validation import check_int, check_number, check_seed
 
 #: Most vehicles a formation can have (slots are 32-bit in the core).

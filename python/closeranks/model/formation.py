@@ -23,9 +23,10 @@ from ..io.fileformat import (
 )
 from ..io.writer import document_members, encoded_members, write_document
 from ..validation import check_json
+from .coords import as_positions
 from .kinds import PLAIN, check_kind, kind_from_file
 from .operations import FormationOperations
-from .state import VehicleId, as_positions
+from .state import VehicleId
 
 if TYPE_CHECKING:
     import networkx as nx

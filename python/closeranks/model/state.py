@@ -41,12 +41,13 @@ import numpy as np
 from .. import _core
 from ..errors import FormationError, InvalidLinkError, NotRigidError, UnknownVehicleError
 from ..io.fileformat import MEMORY_ERRORS, Refusals, check_id, check_pairs
-from ..validation import MAX_COORDINATE, check_coordinates, real_array
+from ..validation import check_coordinates, real_array
+from .coords import as_positions
 
 if TYPE_CHECKING:
     pass
 
-__all__ = ["FormationState", "PositionsView", "VehicleId", "GENERIC_SEED", "as_positions", "check_dim"]
+__all__ = ["FormationState", "PositionsView", "VehicleId", "GENERIC_SEED"]
 
 _S = TypeVar("_S", bound="FormationState")
 
@@ -466,49 +467,10 @@ class FormationState:
         return a, b
 
 
-def as_positions(coords: Any, dim: int | None) -> tuple[int, np.ndarray]:
-    """``(d, (n, d) float array)`` of positions given as an array or a list of points.
-
-    Refuses what is not real numbers (booleans, strings, complex numbers: NumPy would
-    read ``True`` as 1 and drop an imaginary part). An empty ``(0, d)`` array gives its
-    ``d``; other empty input needs ``dim``.
-    """
-    if dim is not None:
-        check_dim(dim)
-    pos = real_array(coords, "positions")
-    if pos.size == 0:
-        if dim is None and pos.ndim == 2 and pos.shape[1] in (2, 3):
-            dim = int(pos.shape[1])
-        if dim is None:
-            raise FormationError("dim must be given for a formation without vehicles")
-        pos = pos.reshape(0, dim)
-    if pos.ndim != 2:
-        raise FormationError(f"positions must be an (n, d) array, got shape {pos.shape}")
-    d = pos.shape[1] if dim is None else dim
-    if d not in (2, 3):
-        raise FormationError(f"dim must be 2 or 3, got {d}")
-    if pos.shape[1] != d:
-        raise FormationError(f"positions have {pos.shape[1]} coordinates but dim is {d}")
-    bad = np.flatnonzero(~np.isfinite(pos).all(axis=1))
-    if bad.size:
-        raise FormationError(f"position {int(bad[0])} is not finite: {pos[bad[0]].tolist()}")
-    big = np.flatnonzero((np.abs(pos) > MAX_COORDINATE).any(axis=1))
-    if big.size:
-        check_coordinates(pos[big[0]], f"position {int(big[0])}")
-    return d, pos
-
-
 def _pair_keys(rows: np.ndarray) -> np.ndarray:
     """One int64 per slot pair, the same in either order (slots are 32-bit)."""
     lo, hi = np.minimum(rows[:, 0], rows[:, 1]), np.maximum(rows[:, 0], rows[:, 1])
     return np.asarray(lo << 32 | hi, dtype=np.int64)
-
-
-def check_dim(dim: Any) -> int:
-    """``dim`` as 2 or 3 (an int: not a float, not a bool)."""
-    if isinstance(dim, (bool, np.bool_)) or not isinstance(dim, (int, np.integer)) or dim not in (2, 3):
-        raise FormationError(f"dim must be 2 or 3, got {dim!r}")
-    return int(dim)
 
 
 def _rebuild(cls: type, state: dict[str, Any]) -> FormationState:
