@@ -128,7 +128,7 @@ fn split(dim: usize, points: &[f64], part: &Part, side: &mut [u8], local: &mut [
             }
         }
     }
-    let mut parts = [0u8, 1, 2].map(|code| Part {
+    let [low_part, high_part] = [0u8, 1].map(|code| Part {
         vertices: part
             .vertices
             .iter()
@@ -137,7 +137,11 @@ fn split(dim: usize, points: &[f64], part: &Part, side: &mut [u8], local: &mut [
             .collect(),
         edges: Vec::new(),
     });
-    parts[2].vertices = separator;
+    let separator = Part {
+        vertices: separator,
+        edges: Vec::new(),
+    };
+    let mut parts = [low_part, high_part, separator];
     for &(a, b) in &part.edges {
         let (sa, sb) = (side[a as usize], side[b as usize]);
         if sa == sb && sa < 2 {

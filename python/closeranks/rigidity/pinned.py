@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -123,7 +124,7 @@ class _PinnedLU:
     def __init__(self, M: sp.csr_array, rows: np.ndarray, cols: np.ndarray, **options: object) -> None:
         lu = spla.splu(M[rows][:, cols].tocsc(), **options)
         self.factors = _core_factors(lu.L, lu.U)
-        self.M, self.Mt = M, M.T.tocsr()
+        self.M = M
         N = M.shape[0]
         # Composite permutations: A = M[rows][:, cols] = Pr^T L U Pc^T.
         self.into, self.out = np.empty(N, np.int64), np.empty(N, np.int64)
@@ -131,6 +132,11 @@ class _PinnedLU:
         self.into_t, self.out_t = np.empty(N, np.int64), np.empty(N, np.int64)
         self.into_t[lu.perm_c], self.out_t[rows] = cols, lu.perm_r
         self.refine = 0
+
+    @cached_property
+    def Mt(self) -> sp.csr_array:
+        """``M^T``, for the refinement of transposed solves only."""
+        return self.M.T.tocsr()
 
     def _once(self, b: np.ndarray) -> np.ndarray:
         return self.factors.solve(np.ascontiguousarray(b[self.into]))[self.out]
