@@ -309,6 +309,25 @@ impl Elimination {
         self.ops.len()
     }
 
+    /// The recorded row operations in order, as (target, source, factor), and the pivots
+    /// in elimination order, as (row, column, inverse, row of U): what
+    /// [`Factors`](crate::factors::Factors) lays out flat.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn recorded_parts(
+        &self,
+    ) -> Result<(
+        impl Iterator<Item = (u32, u32, u64)> + '_,
+        impl Iterator<Item = (u32, u32, u64, &SparseRow)> + '_,
+    )> {
+        self.require_recorded()?;
+        let ops = self.ops.iter().map(|o| (o.target, o.source, o.factor));
+        let pivots = self
+            .pivots
+            .iter()
+            .map(|p| (p.row, p.col, p.inv, &self.rows[p.row as usize]));
+        Ok((ops, pivots))
+    }
+
     fn require_recorded(&self) -> Result<()> {
         if self.recorded {
             Ok(())

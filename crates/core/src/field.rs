@@ -92,22 +92,12 @@ pub fn pow(mut base: u64, mut exp: u64) -> u64 {
     acc
 }
 
-/// Multiplicative inverse by the extended Euclidean algorithm; `None` for zero.
+/// Multiplicative inverse, a^(p-2) by Fermat's little theorem; `None` for zero. About
+/// 120 products with shifts and adds: several times faster than Euclid's algorithm,
+/// whose 128-bit divisions took most of an elimination with one inverse per pivot.
 pub fn inv(a: u64) -> Option<u64> {
-    if a == 0 {
-        return None;
-    }
-    // Invariant: r_i = t_i * a (mod p); signed t fits in i128.
-    let (mut r0, mut r1) = (P as i128, a as i128);
-    let (mut t0, mut t1) = (0i128, 1i128);
-    while r1 != 0 {
-        let q = r0 / r1;
-        (r0, r1) = (r1, r0 - q * r1);
-        (t0, t1) = (t1, t0 - q * t1);
-    }
-    debug_assert_eq!(r0, 1);
-    let t = t0.rem_euclid(P as i128);
-    Some(t as u64)
+    let a = reduce(a);
+    (a != 0).then(|| pow(a, P - 2))
 }
 
 /// Uniform element of `[0, p)` by rejection (61 random bits, reject the single value p).
@@ -193,6 +183,7 @@ mod tests {
     #[test]
     fn inverse() {
         assert_eq!(inv(0), None);
+        assert_eq!(inv(P), None);
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for a in [1, 2, P - 1, 12345]
             .into_iter()
@@ -201,7 +192,7 @@ mod tests {
             let i = inv(a).unwrap();
             assert!(i < P);
             assert_eq!(mul(a, i), 1);
-            assert_eq!(i, pow(a, P - 2));
+            assert_eq!(mul_ref(a, i), 1);
         }
     }
 

@@ -3,6 +3,7 @@
 
 use std::collections::HashSet;
 
+use crate::bordered::Bordered;
 use crate::closing::{greedy, IndependenceOracle};
 use crate::error::{CoreError, Result};
 use crate::field::extend_random_coords;
@@ -44,6 +45,28 @@ pub struct Framework {
     coords: Vec<u64>,
     seed: u64,
     rank: Option<usize>,
+    kept: Kept,
+}
+
+/// The pinned rigidity system kept between losses ([`Bordered`]) while nothing else
+/// changes the formation. A copy of the framework starts without one: it is rebuilt on
+/// the copy's next loss rather than duplicated (it can hold tens of megabytes).
+#[derive(Default)]
+struct Kept(Option<Box<Bordered>>);
+
+impl Clone for Kept {
+    fn clone(&self) -> Self {
+        Kept(None)
+    }
+}
+
+impl std::fmt::Debug for Kept {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            Some(b) => write!(f, "Kept(border {} of {})", b.border_size(), b.capacity()),
+            None => write!(f, "Kept(none)"),
+        }
+    }
 }
 
 impl Framework {
@@ -58,6 +81,7 @@ impl Framework {
             coords: Vec::new(),
             seed,
             rank: Some(0),
+            kept: Kept::default(),
         })
     }
 
@@ -79,6 +103,7 @@ impl Framework {
     pub fn add_vertices(&mut self, count: usize) -> Result<u32> {
         let first = self.graph.n_slots();
         check_slots(first, count)?;
+        self.kept.0 = None;
         let n_coords = count.checked_mul(self.dim).ok_or_else(|| {
             CoreError::TooLarge(format!("{count} vehicles in dimension {}", self.dim))
         })?;
@@ -97,6 +122,7 @@ impl Framework {
 
     pub fn add_edge(&mut self, u: u32, v: u32) -> Result<()> {
         self.graph.add_edge(u, v)?;
+        self.kept.0 = None;
         match self.pebble.as_mut() {
             Some(pg) => {
                 pg.add_edge(&self.graph, u, v)?;
@@ -110,6 +136,7 @@ impl Framework {
     /// is exactly as before it.
     fn undo_add_edge(&mut self, u: u32, v: u32) -> Result<()> {
         self.graph.undo_add_edge(u, v)?;
+        self.kept.0 = None;
         match self.pebble.as_mut() {
             Some(pg) => pg.undo_add_edge(u, v),
             None => {
@@ -171,6 +198,7 @@ impl Framework {
 
     pub fn remove_edge(&mut self, u: u32, v: u32) -> Result<()> {
         self.graph.remove_edge(u, v)?;
+        self.kept.0 = None;
         match self.pebble.as_mut() {
             Some(pg) => pg.remove_edge(&self.graph, u, v)?,
             None => self.rank = None,
@@ -181,6 +209,7 @@ impl Framework {
     /// Removes a vertex and its links (no repair); returns its former neighbours.
     pub fn remove_vertex(&mut self, v: u32) -> Result<Vec<u32>> {
         let nbrs = self.graph.remove_vertex(v)?;
+        self.kept.0 = None;
         match self.pebble.as_mut() {
             Some(pg) => pg.remove_vertex(&self.graph, v, &nbrs)?,
             None => self.rank = None,
@@ -329,6 +358,14 @@ impl Framework {
         candidates: &[(u32, u32)],
         stop: &Interrupt,
     ) -> Result<Loss> {
+        match self.lose_with_kept_system(v, candidates, stop) {
+            Ok(Some(loss)) => return Ok(loss),
+            Ok(None) => {}
+            Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
+            // The kept system is only a faster way to the same motions: on any other
+            // trouble it is dropped and the loss is judged from a fresh elimination.
+            Err(_) => self.kept.0 = None,
+        }
         let neighbors = self.graph.neighbors(v).to_vec();
         let mut mo = MotionOracle::for_loss(
             self.dim,
@@ -358,6 +395,78 @@ impl Framework {
             deficiency,
             missing,
         })
+    }
+
+    /// The motion oracle of an isostatic formation in dimension 3 and up, from the kept
+    /// system (built on the first such loss and updated by each one after); `None`
+    /// when it does not apply (2D, over-braced, tiny, or the lost vertex holds a pinned
+    /// column of a fresh system). Nothing changes before the motions are known, so an
+    /// error leaves the framework as it was.
+    fn lose_with_kept_system(
+        &mut self,
+        v: u32,
+        candidates: &[(u32, u32)],
+        stop: &Interrupt,
+    ) -> Result<Option<Loss>> {
+        let (dim, n) = (self.dim, self.graph.n_vertices());
+        if self.pebble.is_some() || n <= dim + 1 || self.graph.n_edges() != self.rigid_rank() {
+            self.kept.0 = None;
+            return Ok(None);
+        }
+        let neighbors = self.graph.neighbors(v).to_vec();
+        let mut kept = match self.kept.0.take() {
+            Some(k) if k.can_lose(v, neighbors.len()) => k,
+            _ => match self.build_kept_system(stop)? {
+                Some(k) if k.can_lose(v, neighbors.len()) => k,
+                _ => return Ok(None),
+            },
+        };
+        let solved = kept.motions(v, &neighbors, stop)?;
+        let lost: Vec<(u32, u32)> = neighbors.iter().map(|&u| (v, u)).collect();
+        let kept_rank = self.graph.n_edges() - neighbors.len();
+        let motions = solved.motions.clone();
+        let mut mo = MotionOracle::from_motions(
+            dim,
+            &self.coords,
+            &neighbors,
+            v,
+            kept_rank,
+            lost,
+            motions,
+            n,
+        )?;
+        let deficiency = mo.deficiency();
+        let mut added = greedy(&mut mo, candidates, deficiency, stop)?;
+        let missing = deficiency - added.len();
+        if missing == 0 {
+            self.remove_vertex(v)?;
+            for &(a, b) in &added {
+                self.add_edge(a, b)?;
+            }
+            self.rank = Some(self.rigid_rank());
+            // A failed update only costs the next loss a fresh system.
+            if kept
+                .apply(v, &neighbors, solved, &added, &self.coords)
+                .is_ok()
+            {
+                self.kept.0 = Some(kept);
+            }
+        } else {
+            added.clear();
+            self.kept.0 = Some(kept);
+        }
+        Ok(Some(Loss {
+            neighbors,
+            added,
+            deficiency,
+            missing,
+        }))
+    }
+
+    fn build_kept_system(&self, stop: &Interrupt) -> Result<Option<Box<Bordered>>> {
+        let edges = self.graph.edges();
+        let built = Bordered::build(self.dim, &self.coords, self.graph.n_slots(), &edges, stop)?;
+        Ok(built.map(Box::new))
     }
 
     /// The pebble game judges candidates by inserting them after the loss; a refused

@@ -3,12 +3,14 @@
 //!
 //! Vertices are `u32` slots; removed vertices leave dead slots.
 
+pub mod bordered;
 pub mod closing;
 pub mod components;
 pub mod connectivity;
 pub mod dissection;
 pub mod elimination;
 pub mod error;
+pub mod factors;
 pub mod field;
 pub mod framework;
 pub mod generic;

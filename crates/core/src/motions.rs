@@ -15,6 +15,7 @@
 
 use crate::elimination::{Elimination, EliminationOptions};
 use crate::error::{CoreError, Result};
+use crate::factors::Factors;
 use crate::field;
 use crate::generic::{check_edge, diff, error_bound, n_slots, rigidity_row, trivial_motions};
 use crate::interrupt::Interrupt;
@@ -90,6 +91,46 @@ impl MotionOracle {
             basis: Vec::new(),
             accepted: Vec::new(),
             error_bound: bound,
+        })
+    }
+
+    /// The oracle for a loss whose motions are already known (by a kept system, see
+    /// [`crate::bordered`]): `motions[(i * k' + f) * dim + c]` at the listed `vertices`
+    /// for the lost links `lost_basis` (all independent of the kept ones), `n` the live
+    /// vertices before the loss.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_motions(
+        dim: usize,
+        coords: &[u64],
+        vertices: &[u32],
+        lost_vertex: u32,
+        kept_rank: usize,
+        lost_basis: Vec<(u32, u32)>,
+        motions: Vec<u64>,
+        n: usize,
+    ) -> Result<Self> {
+        let index = slot_index(n_slots(dim, coords)?, vertices)?;
+        if motions.len() != vertices.len() * lost_basis.len() * dim {
+            return Err(CoreError::Invalid(format!(
+                "{} motion values for {} vertices and {} links",
+                motions.len(),
+                vertices.len(),
+                lost_basis.len()
+            )));
+        }
+        let after = n.saturating_sub(1);
+        Ok(MotionOracle {
+            dim,
+            coords: coords.iter().map(|&x| field::reduce(x)).collect(),
+            index,
+            lost_vertex: Some(lost_vertex),
+            kept_rank,
+            deficiency: (dim * after - trivial_motions(dim, after)).saturating_sub(kept_rank),
+            lost_basis,
+            motions,
+            basis: Vec::new(),
+            accepted: Vec::new(),
+            error_bound: error_bound(dim, n),
         })
     }
 
@@ -309,15 +350,15 @@ fn solve_motions(
 ) -> Result<Vec<u64>> {
     let kp = lost_rows.len();
     let mut motions = filled(vertices.len() * kp * dim, 0u64)?;
-    let mut rhs = filled(elim.n_rows(), 0u64)?;
-    for (f, &r) in lost_rows.iter().enumerate() {
+    let factors = Factors::new(elim)?;
+    for (c, chunk) in lost_rows.chunks(4).enumerate() {
         stop.check()?;
-        rhs[r] = 1;
-        let x = elim.solve(&rhs)?;
-        rhs[r] = 0;
-        for (i, &v) in vertices.iter().enumerate() {
-            let src = &x[v as usize * dim..(v as usize + 1) * dim];
-            motions[(i * kp + f) * dim..(i * kp + f + 1) * dim].copy_from_slice(src);
+        for (j, x) in factors.solve_units(chunk)?.iter().enumerate() {
+            let f = c * 4 + j;
+            for (i, &v) in vertices.iter().enumerate() {
+                let src = &x[v as usize * dim..(v as usize + 1) * dim];
+                motions[(i * kp + f) * dim..(i * kp + f + 1) * dim].copy_from_slice(src);
+            }
         }
     }
     Ok(motions)

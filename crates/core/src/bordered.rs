@@ -1,0 +1,576 @@
+//! The pinned rigidity system of an isostatic formation, kept from one loss to the next.
+//!
+//! A loss in 3D (and above) needs the motions u_f with R u_f = e_f for the lost
+//! vertex's links f, R the formation's pinned square rigidity matrix (see
+//! [`crate::motions`]). Eliminating R afresh for every loss costs a sparse elimination
+//! of the whole formation. Instead, the elimination A0 of an earlier formation is kept
+//! and the current system is A0 bordered by the changes since, as the simplex method
+//! updates its basis (Bisschop & Meeraus 1977, the Schur-complement update):
+//!
+//! ```text
+//! [A0 E] [x]   [b0]     E: a unit column (a slack) freeing each deleted row of A0,
+//! [C  D] [z] = [b1]     C: the rows added since: each new link, and x_c = 0 for each
+//!                          column of a lost vertex; D: a unit entry freeing each
+//!                          deleted row of C.
+//! ```
+//!
+//! A deleted row keeps its place and its slack frees it, so the system is square, and
+//! it is nonsingular exactly when the links form a basis of the formation's rigidity
+//! matroid with the same pins. With P = A0^{-1} E and the Schur complement
+//! S = D - C P (m x m, m the border's size), a solve is one solve with A0 and one
+//! product with S^{-1}, kept dense and grown by the block inverse; the motions are read
+//! at the lost vertex's neighbours only. Each loss of a vertex of degree k borders k
+//! rows and k slacks; past [`Bordered::capacity`] (time and memory), or when a lost
+//! vertex holds one of the pinned columns, the owner builds the system afresh.
+
+use std::collections::HashMap;
+
+use crate::elimination::{Elimination, EliminationOptions};
+use crate::error::{CoreError, Result};
+use crate::factors::Factors;
+use crate::field;
+use crate::generic::{diff, rigidity_row};
+use crate::graph::edge_key;
+use crate::interrupt::Interrupt;
+use crate::memory::{filled, with_capacity};
+
+/// Memory the slack columns of P may take, in bytes.
+const SLACK_BYTES: usize = 64 << 20;
+
+/// Where a link's equation is: a row of A0 or of the border C.
+#[derive(Clone, Copy, Debug)]
+enum Equation {
+    Base(u32),
+    Border(u32),
+}
+
+/// The kept system; see the module notes.
+#[derive(Clone, Debug)]
+pub struct Bordered {
+    dim: usize,
+    factors: Factors,
+    /// The equation of each live link, by `edge_key`.
+    rows: HashMap<(u32, u32), Equation>,
+    /// The columns of P, one per slack (`None` for the slack of a border row: zero).
+    slack_cols: Vec<Option<Vec<u64>>>,
+    /// The rows of C over the unknown columns, as (column, value).
+    border: Vec<Vec<(u32, u64)>>,
+    /// S^{-1}, slacks x border rows, row-major.
+    s_inv: Vec<u64>,
+    capacity: usize,
+}
+
+/// The motions of one loss (at the lost vertex's neighbours) and what applying the loss
+/// keeps of the solves.
+#[derive(Clone, Debug)]
+pub struct LossMotions {
+    /// `motions[(i * k + f) * dim + c]`: coordinate c at neighbour i of the motion of
+    /// link f, links in the order of the neighbours.
+    pub motions: Vec<u64>,
+    /// Per link: A0^{-1} e_i for a row i of A0 (the slack's column of P), or `None`.
+    slack_cols: Vec<Option<Vec<u64>>>,
+    /// Per link: its slack's column of S over the border rows so far.
+    s_cols: Vec<Vec<u64>>,
+}
+
+impl Bordered {
+    /// The system of the formation with these `edges` (all live) over `n_slots` slots,
+    /// or `None` if the edges are not independent (the formation is not isostatic).
+    pub fn build(
+        dim: usize,
+        coords: &[u64],
+        n_slots: usize,
+        edges: &[(u32, u32)],
+        stop: &Interrupt,
+    ) -> Result<Option<Self>> {
+        let mut rows = with_capacity(edges.len())?;
+        rows.extend(edges.iter().map(|&(a, b)| rigidity_row(dim, coords, a, b)));
+        let opts = EliminationOptions {
+            record: true,
+            stop: Some(stop),
+            ..Default::default()
+        };
+        let elim = Elimination::new(dim, n_slots, rows, opts)?;
+        if elim.rank() != edges.len() {
+            return Ok(None);
+        }
+        let factors = Factors::new(&elim)?;
+        let mut map = HashMap::new();
+        map.try_reserve(edges.len())
+            .map_err(|_| CoreError::TooLarge(format!("a map of {} links", edges.len())))?;
+        for (i, &(a, b)) in edges.iter().enumerate() {
+            map.insert(edge_key(a, b), Equation::Base(i as u32));
+        }
+        // Each loss costs about 4 k m^2 field operations in S against k solves with A0,
+        // so m stays near the square root of A0's size; P's columns bound it too.
+        let by_time = (factors.size() as f64).sqrt() as usize / 2;
+        let by_memory = SLACK_BYTES / (8 * factors.n_cols()).max(1);
+        Ok(Some(Bordered {
+            dim,
+            factors,
+            rows: map,
+            slack_cols: Vec::new(),
+            border: Vec::new(),
+            s_inv: Vec::new(),
+            capacity: by_time.min(by_memory).clamp(16, 512),
+        }))
+    }
+
+    /// Most border rows before the system is built afresh.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Border rows so far.
+    pub fn border_size(&self) -> usize {
+        self.border.len()
+    }
+
+    /// Can the loss of `v` (degree `degree`) go through this system: every column of
+    /// `v` is an unknown (not pinned) and the border has room.
+    pub fn can_lose(&self, v: u32, degree: usize) -> bool {
+        let base = v as usize * self.dim;
+        self.border.len() + degree <= self.capacity
+            && (base..base + self.dim).all(|c| self.factors.is_pivot_col(c))
+    }
+
+    fn equation(&self, a: u32, b: u32) -> Result<Equation> {
+        self.rows
+            .get(&edge_key(a, b))
+            .copied()
+            .ok_or(CoreError::NoSuchEdge(a, b))
+    }
+
+    /// The motions of the links (v, u) for u in `neighbors`, at the neighbours.
+    pub fn motions(&self, v: u32, neighbors: &[u32], stop: &Interrupt) -> Result<LossMotions> {
+        let (dim, k, m) = (self.dim, neighbors.len(), self.border.len());
+        let mut out = LossMotions {
+            motions: filled(k * k * dim, 0u64)?,
+            slack_cols: Vec::with_capacity(k),
+            s_cols: Vec::with_capacity(k),
+        };
+        let equations: Vec<Equation> = neighbors
+            .iter()
+            .map(|&u| self.equation(v, u))
+            .collect::<Result<_>>()?;
+        let base_rows: Vec<usize> = equations
+            .iter()
+            .filter_map(|e| match e {
+                Equation::Base(i) => Some(*i as usize),
+                Equation::Border(_) => None,
+            })
+            .collect();
+        stop.check()?;
+        let mut solves = self.factors.solve_units(&base_rows)?.into_iter();
+        for (f, eq) in equations.into_iter().enumerate() {
+            stop.check()?;
+            // z solves S z = b1 - C y0 with y0 = A0^{-1} b0; then x = y0 - P z.
+            let (y0, s_col, rhs) = match eq {
+                Equation::Base(_) => {
+                    let y0 = solves.next().unwrap_or_default();
+                    let cy: Vec<u64> = self.border.iter().map(|r| sparse_dot(r, &y0)).collect();
+                    let neg: Vec<u64> = cy.iter().map(|&x| field::neg(x)).collect();
+                    (Some(y0), neg.clone(), neg)
+                }
+                Equation::Border(j) => {
+                    let mut e = filled(m, 0u64)?;
+                    e[j as usize] = 1;
+                    (None, e.clone(), e)
+                }
+            };
+            let z = self.times_s_inv(&rhs);
+            for (i, &w) in neighbors.iter().enumerate() {
+                for c in 0..dim {
+                    let q = w as usize * dim + c;
+                    let mut acc = Acc::default();
+                    for (s, col) in self.slack_cols.iter().enumerate() {
+                        if let Some(p) = col {
+                            acc.add(p[q], z[s]);
+                        }
+                    }
+                    let base = y0.as_ref().map_or(0, |y| y[q]);
+                    out.motions[(i * k + f) * dim + c] = field::sub(base, acc.value());
+                }
+            }
+            out.slack_cols.push(y0);
+            out.s_cols.push(s_col);
+        }
+        Ok(out)
+    }
+
+    /// S^{-1} b for b over the border rows.
+    fn times_s_inv(&self, b: &[u64]) -> Vec<u64> {
+        let m = b.len();
+        (0..m)
+            .map(|s| dense_dot(&self.s_inv[s * m..(s + 1) * m], b))
+            .collect()
+    }
+
+    /// Records the loss of `v` (the links to `neighbors`, as `motions` solved them) and
+    /// the links `added` for it, which must number `neighbors.len() - dim`.
+    pub fn apply(
+        &mut self,
+        v: u32,
+        neighbors: &[u32],
+        solved: LossMotions,
+        added: &[(u32, u32)],
+        coords: &[u64],
+    ) -> Result<()> {
+        let (dim, k, m) = (self.dim, neighbors.len(), self.border.len());
+        if added.len() + dim != k || solved.s_cols.len() != k {
+            return Err(CoreError::Invalid(format!(
+                "a bordered update needs {} new links for a vertex of degree {k}, got {}",
+                k.saturating_sub(dim),
+                added.len()
+            )));
+        }
+        let mut new_rows: Vec<Vec<(u32, u64)>> = added
+            .iter()
+            .map(|&(a, b)| self.link_row(coords, a, b))
+            .collect();
+        new_rows.extend((0..dim).map(|c| vec![((v as usize * dim + c) as u32, 1u64)]));
+        // The new blocks of S = D - C P: old rows x new slacks (from the solves), new
+        // rows x every slack (D is zero there: new rows are not deleted).
+        let s12 = solved.s_cols;
+        let row_times = |row: &[(u32, u64)], col: &Option<Vec<u64>>| {
+            col.as_ref().map_or(0, |p| field::neg(sparse_dot(row, p)))
+        };
+        let s21: Vec<Vec<u64>> = new_rows
+            .iter()
+            .map(|r| self.slack_cols.iter().map(|p| row_times(r, p)).collect())
+            .collect();
+        let s22: Vec<Vec<u64>> = new_rows
+            .iter()
+            .map(|r| solved.slack_cols.iter().map(|p| row_times(r, p)).collect())
+            .collect();
+        self.s_inv = grow_inverse(&self.s_inv, m, &s12, &s21, &s22)?;
+        for &u in neighbors {
+            self.rows.remove(&edge_key(v, u));
+        }
+        for (t, &(a, b)) in added.iter().enumerate() {
+            self.rows
+                .insert(edge_key(a, b), Equation::Border((m + t) as u32));
+        }
+        self.border.extend(new_rows);
+        self.slack_cols.extend(solved.slack_cols);
+        Ok(())
+    }
+
+    /// The rigidity row of (a, b) over the unknown columns (pinned ones are zero).
+    fn link_row(&self, coords: &[u64], a: u32, b: u32) -> Vec<(u32, u64)> {
+        let dim = self.dim;
+        let mut row = Vec::with_capacity(2 * dim);
+        for (x, y) in [(a, b), (b, a)] {
+            for c in 0..dim {
+                let col = x as usize * dim + c;
+                if self.factors.is_pivot_col(col) {
+                    row.push((col as u32, diff(dim, coords, x, y, c)));
+                }
+            }
+        }
+        row
+    }
+}
+
+/// The inverse of [[S, S12], [S21, S22]] from S^{-1} (`m` x `m`): the block inverse
+/// with T = S22 - S21 S^{-1} S12. `s12` holds the new columns (length m each), `s21`
+/// and `s22` the new rows.
+fn grow_inverse(
+    s_inv: &[u64],
+    m: usize,
+    s12: &[Vec<u64>],
+    s21: &[Vec<u64>],
+    s22: &[Vec<u64>],
+) -> Result<Vec<u64>> {
+    let k = s12.len();
+    // G = S^{-1} S12 (m x k), H = S21 S^{-1} (k x m).
+    let g: Vec<Vec<u64>> = (0..m)
+        .map(|s| {
+            let row = &s_inv[s * m..(s + 1) * m];
+            s12.iter().map(|col| dense_dot(row, col)).collect()
+        })
+        .collect();
+    let h: Vec<Vec<u64>> = s21
+        .iter()
+        .map(|r| {
+            let mut acc = vec![Acc::default(); m];
+            for (s, &x) in r.iter().enumerate() {
+                if x != 0 {
+                    for (a, &y) in acc.iter_mut().zip(&s_inv[s * m..(s + 1) * m]) {
+                        a.add(x, y);
+                    }
+                }
+            }
+            acc.iter().map(Acc::value).collect()
+        })
+        .collect();
+    let mut t = filled(k * k, 0u64)?;
+    for r in 0..k {
+        for c in 0..k {
+            let gc = g.iter().map(|row| row[c]);
+            let sg = dense_dot_iter(s21[r].iter().copied().zip(gc));
+            t[r * k + c] = field::sub(s22[r][c], sg);
+        }
+    }
+    let ti = invert(&t, k)
+        .ok_or_else(|| CoreError::Invalid("the bordered rigidity system became singular".into()))?;
+    let n = m + k;
+    let mut out = filled(n * n, 0u64)?;
+    // X21 = -T^{-1} H, X22 = T^{-1}, X12 = -G T^{-1}, X11 = S^{-1} - G X21.
+    for t_row in 0..k {
+        let dst = &mut out[(m + t_row) * n..(m + t_row + 1) * n];
+        for j in 0..m {
+            let col = h.iter().map(|hr| hr[j]);
+            dst[j] = field::neg(dense_dot_iter(
+                ti[t_row * k..(t_row + 1) * k].iter().copied().zip(col),
+            ));
+        }
+        dst[m..].copy_from_slice(&ti[t_row * k..(t_row + 1) * k]);
+    }
+    for s in 0..m {
+        for r in 0..k {
+            let col = (0..k).map(|c| ti[c * k + r]);
+            out[s * n + m + r] = field::neg(dense_dot_iter(g[s].iter().copied().zip(col)));
+        }
+        for j in 0..m {
+            let col = (0..k).map(|t_row| out[(m + t_row) * n + j]);
+            let gx = dense_dot_iter(g[s].iter().copied().zip(col));
+            out[s * n + j] = field::sub(s_inv[s * m + j], gx);
+        }
+    }
+    Ok(out)
+}
+
+/// The inverse of the `k` x `k` row-major matrix `a` over F_p, or `None` if singular.
+fn invert(a: &[u64], k: usize) -> Option<Vec<u64>> {
+    let mut w: Vec<Vec<u64>> = (0..k)
+        .map(|r| {
+            let mut row = a[r * k..(r + 1) * k].to_vec();
+            row.extend((0..k).map(|c| u64::from(c == r)));
+            row
+        })
+        .collect();
+    for col in 0..k {
+        let p = (col..k).find(|&r| w[r][col] != 0)?;
+        w.swap(col, p);
+        let inv = field::inv(w[col][col])?;
+        for x in w[col].iter_mut() {
+            *x = field::mul(*x, inv);
+        }
+        let pivot = w[col].clone();
+        for (r, row) in w.iter_mut().enumerate() {
+            let f = row[col];
+            if r != col && f != 0 {
+                for (x, &y) in row.iter_mut().zip(&pivot) {
+                    *x = field::sub_mul(*x, f, y);
+                }
+            }
+        }
+    }
+    Some(w.into_iter().flat_map(|row| row[k..].to_vec()).collect())
+}
+
+/// A sum of products over F_p with the reduction delayed: a product of two reduced
+/// values is below 2^122, so 32 of them fit in a u128.
+#[derive(Clone, Copy, Debug, Default)]
+struct Acc {
+    sum: u128,
+    terms: u32,
+}
+
+impl Acc {
+    #[inline]
+    fn add(&mut self, a: u64, b: u64) {
+        self.sum += (a as u128) * (b as u128);
+        self.terms += 1;
+        if self.terms == 32 {
+            self.sum = field::reduce_u128(self.sum) as u128;
+            self.terms = 1;
+        }
+    }
+
+    fn value(&self) -> u64 {
+        field::reduce_u128(self.sum)
+    }
+}
+
+fn dense_dot_iter(pairs: impl Iterator<Item = (u64, u64)>) -> u64 {
+    let mut acc = Acc::default();
+    for (a, b) in pairs {
+        acc.add(a, b);
+    }
+    acc.value()
+}
+
+fn dense_dot(a: &[u64], b: &[u64]) -> u64 {
+    dense_dot_iter(a.iter().copied().zip(b.iter().copied()))
+}
+
+fn sparse_dot(row: &[(u32, u64)], x: &[u64]) -> u64 {
+    dense_dot_iter(row.iter().map(|&(c, a)| (a, x[c as usize])))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::random_coords;
+    use crate::generic::testutil::henneberg;
+    use crate::graph::Graph;
+    use crate::motions::MotionOracle;
+    use rand::seq::SliceRandom;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn graph(n: usize, edges: &[(u32, u32)]) -> Graph {
+        let mut g = Graph::new();
+        g.add_vertices(n).unwrap();
+        for &(a, b) in edges {
+            g.add_edge(a, b).unwrap();
+        }
+        g
+    }
+
+    fn candidates(g: &Graph, v: u32, rng: &mut ChaCha8Rng) -> Vec<(u32, u32)> {
+        let nbrs = g.neighbors(v).to_vec();
+        let mut out = Vec::new();
+        for (i, &a) in nbrs.iter().enumerate() {
+            for &b in &nbrs[i + 1..] {
+                if !g.has_edge(a, b) {
+                    out.push((a, b));
+                }
+            }
+        }
+        out.shuffle(rng); // a random cost order
+        out
+    }
+
+    /// One loss judged by the kept system and by a fresh elimination of the formation
+    /// (`MotionOracle::for_loss`): the same deficiency, the same verdict on every
+    /// candidate at every step of the greedy, the same links added. Returns them.
+    fn lose_both(
+        kept: &Bordered,
+        g: &Graph,
+        coords: &[u64],
+        v: u32,
+        cands: &[(u32, u32)],
+    ) -> (LossMotions, Vec<(u32, u32)>) {
+        let never = Interrupt::never();
+        let (dim, live) = (kept.dim, g.vertices());
+        let nbrs = g.neighbors(v).to_vec();
+        let solved = kept.motions(v, &nbrs, &never).unwrap();
+        let lost = nbrs.iter().map(|&u| (v, u)).collect();
+        let kept_rank = g.n_edges() - nbrs.len();
+        let motions = solved.motions.clone();
+        let mut mine =
+            MotionOracle::from_motions(dim, coords, &nbrs, v, kept_rank, lost, motions, live.len())
+                .unwrap();
+        let mut fresh = MotionOracle::for_loss(dim, coords, &live, &g.edges(), v, &never).unwrap();
+        assert_eq!(mine.deficiency(), fresh.deficiency());
+        assert_eq!(mine.deficiency(), nbrs.len() - dim);
+        let mut added = Vec::new();
+        for &(a, b) in cands {
+            if added.len() == mine.deficiency() {
+                break;
+            }
+            let want = fresh.is_independent(a, b).unwrap();
+            assert_eq!(
+                mine.is_independent(a, b).unwrap(),
+                want,
+                "candidate ({a}, {b})"
+            );
+            assert_eq!(mine.try_add(a, b).unwrap(), want);
+            fresh.try_add(a, b).unwrap();
+            if want {
+                added.push((a, b));
+            }
+        }
+        assert_eq!(added.len(), mine.deficiency());
+        (solved, added)
+    }
+
+    #[test]
+    fn a_200_loss_run_agrees_with_a_rebuild_after_every_loss() {
+        for (dim, n, losses, seed) in [(3usize, 330usize, 200, 11u64), (4, 150, 60, 12)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let mut g = graph(n, &henneberg(dim, n, 0.3, &mut rng));
+            let coords = random_coords(n, dim, seed);
+            let never = Interrupt::never();
+            let mut kept = Bordered::build(dim, &coords, n, &g.edges(), &never)
+                .unwrap()
+                .expect("a Henneberg formation is isostatic");
+            // One system for the whole run, so the border grows to hundreds of rows.
+            kept.capacity = usize::MAX;
+            for _ in 0..losses {
+                let live: Vec<u32> = g
+                    .vertices()
+                    .into_iter()
+                    .filter(|&v| kept.can_lose(v, g.degree(v)))
+                    .collect();
+                let v = live[rng.random_range(0..live.len())];
+                let cands = candidates(&g, v, &mut rng);
+                let (solved, added) = lose_both(&kept, &g, &coords, v, &cands);
+                let nbrs = g.neighbors(v).to_vec();
+                g.remove_vertex(v).unwrap();
+                for &(a, b) in &added {
+                    g.add_edge(a, b).unwrap();
+                }
+                kept.apply(v, &nbrs, solved, &added, &coords).unwrap();
+            }
+            assert!(
+                kept.border_size() > 3 * losses,
+                "border {}",
+                kept.border_size()
+            );
+        }
+    }
+
+    #[test]
+    fn over_braced_formations_and_bad_updates_are_refused() {
+        let (dim, n) = (3usize, 30usize);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut edges = henneberg(dim, n, 0.0, &mut rng);
+        let coords = random_coords(n, dim, 3);
+        let never = Interrupt::never();
+        let g = graph(n, &edges);
+        let kept = Bordered::build(dim, &coords, n, &edges, &never)
+            .unwrap()
+            .unwrap();
+        let v = (0..n as u32)
+            .find(|&v| kept.can_lose(v, g.degree(v)))
+            .unwrap();
+        let nbrs = g.neighbors(v).to_vec();
+        // A wrong number of new links is an error and changes nothing.
+        let solved = kept.motions(v, &nbrs, &never).unwrap();
+        let mut copy = kept.clone();
+        assert!(copy.apply(v, &nbrs, solved, &[], &coords).is_err() || nbrs.len() == dim);
+        assert_eq!(copy.border_size(), 0);
+        // A link that is not in the system is an error.
+        let missing = (0..n as u32)
+            .find(|&u| u != v && !g.has_edge(u, v))
+            .unwrap();
+        assert!(kept.motions(v, &[missing], &never).is_err());
+        // An extra link makes the formation over-braced: no system.
+        let extra = (1..n as u32).find(|&u| !g.has_edge(0, u)).unwrap();
+        edges.push((0, extra));
+        assert!(Bordered::build(dim, &coords, n, &edges, &never)
+            .unwrap()
+            .is_none());
+    }
+
+    #[test]
+    fn dense_inverse() {
+        let a = [2u64, 1, 1, 1];
+        let ai = invert(&a, 2).unwrap();
+        let prod = [
+            dense_dot(&[2, 1], &[ai[0], ai[2]]),
+            dense_dot(&[2, 1], &[ai[1], ai[3]]),
+        ];
+        assert_eq!(prod, [1, 0]);
+        assert!(invert(&[1, 2, 2, 4], 2).is_none());
+        let mut acc = Acc::default();
+        for _ in 0..100 {
+            acc.add(field::P - 1, field::P - 1);
+        }
+        assert_eq!(acc.value(), 100 % field::P);
+    }
+}
