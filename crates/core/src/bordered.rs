@@ -101,9 +101,11 @@ impl Bordered {
         for (i, &(a, b)) in edges.iter().enumerate() {
             map.insert(edge_key(a, b), Equation::Base(i as u32));
         }
-        // Each loss costs about 4 k m^2 field operations in S against k solves with A0,
-        // so m stays near the square root of A0's size; P's columns bound it too.
-        let by_time = (factors.size() as f64).sqrt() as usize / 2;
+        // A loss costs about 4 k m^2 field operations in S, and a rebuild about A0's
+        // size, every m_max / k losses: the total is least near m_max ~ size^(1/3)
+        // (measured: 3 size^(1/3), 130 at n = 3,000 and 190 at 10^4 in 3D, is within
+        // 10% of the best bound). P's columns bound it too.
+        let by_time = 3 * (factors.size() as f64).cbrt() as usize;
         let by_memory = SLACK_BYTES / (8 * factors.n_cols()).max(1);
         Ok(Some(Bordered {
             dim,
@@ -153,21 +155,12 @@ impl Bordered {
             .iter()
             .map(|&u| self.equation(v, u))
             .collect::<Result<_>>()?;
-        let base_rows: Vec<usize> = equations
-            .iter()
-            .filter_map(|e| match e {
-                Equation::Base(i) => Some(*i as usize),
-                Equation::Border(_) => None,
-            })
-            .collect();
-        stop.check()?;
-        let mut solves = self.factors.solve_units(&base_rows)?.into_iter();
         for (f, eq) in equations.into_iter().enumerate() {
             stop.check()?;
             // z solves S z = b1 - C y0 with y0 = A0^{-1} b0; then x = y0 - P z.
             let (y0, s_col, rhs) = match eq {
-                Equation::Base(_) => {
-                    let y0 = solves.next().unwrap_or_default();
+                Equation::Base(i) => {
+                    let y0 = self.factors.solve_unit(i as usize)?;
                     let cy: Vec<u64> = self.border.iter().map(|r| sparse_dot(r, &y0)).collect();
                     let neg: Vec<u64> = cy.iter().map(|&x| field::neg(x)).collect();
                     (Some(y0), neg.clone(), neg)

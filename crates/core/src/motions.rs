@@ -351,14 +351,12 @@ fn solve_motions(
     let kp = lost_rows.len();
     let mut motions = filled(vertices.len() * kp * dim, 0u64)?;
     let factors = Factors::new(elim)?;
-    for (c, chunk) in lost_rows.chunks(4).enumerate() {
+    for (f, &r) in lost_rows.iter().enumerate() {
         stop.check()?;
-        for (j, x) in factors.solve_units(chunk)?.iter().enumerate() {
-            let f = c * 4 + j;
-            for (i, &v) in vertices.iter().enumerate() {
-                let src = &x[v as usize * dim..(v as usize + 1) * dim];
-                motions[(i * kp + f) * dim..(i * kp + f + 1) * dim].copy_from_slice(src);
-            }
+        let x = factors.solve_unit(r)?;
+        for (i, &v) in vertices.iter().enumerate() {
+            let src = &x[v as usize * dim..(v as usize + 1) * dim];
+            motions[(i * kp + f) * dim..(i * kp + f + 1) * dim].copy_from_slice(src);
         }
     }
     Ok(motions)
