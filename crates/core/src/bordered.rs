@@ -155,12 +155,23 @@ impl Bordered {
             .iter()
             .map(|&u| self.equation(v, u))
             .collect::<Result<_>>()?;
+        let base_rows: Vec<usize> = equations
+            .iter()
+            .filter_map(|e| match *e {
+                Equation::Base(i) => Some(i as usize),
+                Equation::Border(_) => None,
+            })
+            .collect();
+        stop.check()?;
+        let mut solved = self.factors.solve_units(&base_rows)?.into_iter();
         for (f, eq) in equations.into_iter().enumerate() {
             stop.check()?;
             // z solves S z = b1 - C y0 with y0 = A0^{-1} b0; then x = y0 - P z.
             let (y0, s_col, rhs) = match eq {
-                Equation::Base(i) => {
-                    let y0 = self.factors.solve_unit(i as usize)?;
+                Equation::Base(_) => {
+                    let y0 = solved
+                        .next()
+                        .ok_or_else(|| CoreError::Invalid("a solve is missing".into()))?;
                     let cy: Vec<u64> = self.border.iter().map(|r| sparse_dot(r, &y0)).collect();
                     let neg: Vec<u64> = cy.iter().map(|&x| field::neg(x)).collect();
                     (Some(y0), neg.clone(), neg)

@@ -13,6 +13,10 @@ use crate::error::{CoreError, Result};
 use crate::field;
 use crate::memory::{filled, with_capacity};
 
+/// Factors smaller than this (operations and entries) solve faster on one thread than
+/// a thread takes to start (about 50 us) and share the work.
+const PARALLEL_SIZE: usize = 50_000;
+
 /// `x = R_P^{-1} b` for the pivot rows `P` of a recorded elimination, as
 /// [`Elimination::solve`] computes it.
 ///
@@ -157,6 +161,38 @@ impl Factors {
         self.solve_positions(&mut b)
     }
 
+    /// [`solve_unit`](Self::solve_unit) for each of `rows`, spread over the machine's
+    /// cores when the factors are big enough for a thread to pay (the solves are
+    /// independent and read the factors only).
+    pub fn solve_units(&self, rows: &[usize]) -> Result<Vec<Vec<u64>>> {
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        let threads = cores.min(rows.len());
+        if threads <= 1 || self.size() < PARALLEL_SIZE {
+            return rows.iter().map(|&r| self.solve_unit(r)).collect();
+        }
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = rows
+                .chunks(rows.len().div_ceil(threads))
+                .map(|chunk| {
+                    scope.spawn(move || {
+                        chunk
+                            .iter()
+                            .map(|&r| self.solve_unit(r))
+                            .collect::<Result<Vec<_>>>()
+                    })
+                })
+                .collect();
+            let mut out = with_capacity(rows.len())?;
+            for w in workers {
+                let solved = w
+                    .join()
+                    .map_err(|_| CoreError::Invalid("a solve thread failed".into()))??;
+                out.extend(solved);
+            }
+            Ok(out)
+        })
+    }
+
     /// The solution for the right-hand side `b` by position (overwritten: the forward
     /// pass, then x in place), over the input columns.
     fn solve_positions(&self, b: &mut [u64]) -> Result<Vec<u64>> {
@@ -230,10 +266,10 @@ mod tests {
                 assert_eq!(flat.solve(&rhs).unwrap(), want);
             }
             let rows: Vec<usize> = (0..6).map(|i| (i * 5 + 3) % edges.len()).collect();
-            for r in rows {
+            for (x, &r) in flat.solve_units(&rows).unwrap().iter().zip(&rows) {
                 let mut e = vec![0u64; edges.len()];
                 e[r] = 1;
-                assert_eq!(flat.solve_unit(r).unwrap(), elim.solve(&e).unwrap());
+                assert_eq!(*x, elim.solve(&e).unwrap());
             }
         }
     }
@@ -254,5 +290,6 @@ mod tests {
         let flat = Factors::new(&Elimination::new(2, 3, rows, opts).unwrap()).unwrap();
         assert!(flat.solve(&[0u64; 3]).is_err());
         assert!(flat.solve_unit(2).is_err());
+        assert!(flat.solve_units(&[0, 5]).is_err());
     }
 }

@@ -351,9 +351,8 @@ fn solve_motions(
     let kp = lost_rows.len();
     let mut motions = filled(vertices.len() * kp * dim, 0u64)?;
     let factors = Factors::new(elim)?;
-    for (f, &r) in lost_rows.iter().enumerate() {
-        stop.check()?;
-        let x = factors.solve_unit(r)?;
+    stop.check()?;
+    for (f, x) in factors.solve_units(lost_rows)?.iter().enumerate() {
         for (i, &v) in vertices.iter().enumerate() {
             let src = &x[v as usize * dim..(v as usize + 1) * dim];
             motions[(i * kp + f) * dim..(i * kp + f + 1) * dim].copy_from_slice(src);
