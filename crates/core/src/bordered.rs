@@ -69,8 +69,9 @@ pub struct LossMotions {
     pub motions: Vec<u64>,
     /// Per link: A0^{-1} e_i for a row i of A0 (the slack's column of P), or `None`.
     slack_cols: Vec<Option<Vec<u64>>>,
-    /// Per link: its slack's column of S over the border rows so far.
-    s_cols: Vec<Vec<u64>>,
+    /// Per link: S^{-1} times its slack's column of S over the border rows so far (the
+    /// z of its solve), a column of S^{-1} S12 in the block inverse.
+    z_cols: Vec<Vec<u64>>,
 }
 
 impl Bordered {
@@ -149,7 +150,7 @@ impl Bordered {
         let mut out = LossMotions {
             motions: filled(k * k * dim, 0u64)?,
             slack_cols: Vec::with_capacity(k),
-            s_cols: Vec::with_capacity(k),
+            z_cols: Vec::with_capacity(k),
         };
         let equations: Vec<Equation> = neighbors
             .iter()
@@ -166,20 +167,20 @@ impl Bordered {
         let mut solved = self.factors.solve_units(&base_rows)?.into_iter();
         for (f, eq) in equations.into_iter().enumerate() {
             stop.check()?;
-            // z solves S z = b1 - C y0 with y0 = A0^{-1} b0; then x = y0 - P z.
-            let (y0, s_col, rhs) = match eq {
+            // z solves S z = b1 - C y0 with y0 = A0^{-1} b0; then x = y0 - P z. The
+            // right-hand side is also the new slack's column of S (D - C P there).
+            let (y0, rhs) = match eq {
                 Equation::Base(_) => {
                     let y0 = solved
                         .next()
                         .ok_or_else(|| CoreError::Invalid("a solve is missing".into()))?;
                     let cy: Vec<u64> = self.border.iter().map(|r| sparse_dot(r, &y0)).collect();
-                    let neg: Vec<u64> = cy.iter().map(|&x| field::neg(x)).collect();
-                    (Some(y0), neg.clone(), neg)
+                    (Some(y0), cy.iter().map(|&x| field::neg(x)).collect())
                 }
                 Equation::Border(j) => {
                     let mut e = filled(m, 0u64)?;
                     e[j as usize] = 1;
-                    (None, e.clone(), e)
+                    (None, e)
                 }
             };
             let z = self.times_s_inv(&rhs);
@@ -197,7 +198,7 @@ impl Bordered {
                 }
             }
             out.slack_cols.push(y0);
-            out.s_cols.push(s_col);
+            out.z_cols.push(z);
         }
         Ok(out)
     }
@@ -221,7 +222,7 @@ impl Bordered {
         coords: &[u64],
     ) -> Result<()> {
         let (dim, k, m) = (self.dim, neighbors.len(), self.border.len());
-        if added.len() + dim != k || solved.s_cols.len() != k {
+        if added.len() + dim != k || solved.z_cols.len() != k {
             return Err(CoreError::Invalid(format!(
                 "a bordered update needs {} new links for a vertex of degree {k}, got {}",
                 k.saturating_sub(dim),
@@ -235,7 +236,6 @@ impl Bordered {
         new_rows.extend((0..dim).map(|c| vec![((v as usize * dim + c) as u32, 1u64)]));
         // The new blocks of S = D - C P: old rows x new slacks (from the solves), new
         // rows x every slack (D is zero there: new rows are not deleted).
-        let s12 = solved.s_cols;
         let row_times = |row: &[(u32, u64)], col: &Option<Vec<u64>>| {
             col.as_ref().map_or(0, |p| field::neg(sparse_dot(row, p)))
         };
@@ -247,7 +247,7 @@ impl Bordered {
             .iter()
             .map(|r| solved.slack_cols.iter().map(|p| row_times(r, p)).collect())
             .collect();
-        self.s_inv = grow_inverse(&self.s_inv, m, &s12, &s21, &s22)?;
+        self.s_inv = grow_inverse(&self.s_inv, m, &solved.z_cols, &s21, &s22)?;
         for &u in neighbors {
             self.rows.remove(&edge_key(v, u));
         }
@@ -277,22 +277,19 @@ impl Bordered {
 }
 
 /// The inverse of [[S, S12], [S21, S22]] from S^{-1} (`m` x `m`): the block inverse
-/// with T = S22 - S21 S^{-1} S12. `s12` holds the new columns (length m each), `s21`
-/// and `s22` the new rows.
+/// with T = S22 - S21 S^{-1} S12. `g_cols` holds the columns of G = S^{-1} S12 (length
+/// m each), `s21` and `s22` the new rows.
 fn grow_inverse(
     s_inv: &[u64],
     m: usize,
-    s12: &[Vec<u64>],
+    g_cols: &[Vec<u64>],
     s21: &[Vec<u64>],
     s22: &[Vec<u64>],
 ) -> Result<Vec<u64>> {
-    let k = s12.len();
-    // G = S^{-1} S12 (m x k), H = S21 S^{-1} (k x m).
+    let k = g_cols.len();
+    // G (m x k) by rows, H = S21 S^{-1} (k x m).
     let g: Vec<Vec<u64>> = (0..m)
-        .map(|s| {
-            let row = &s_inv[s * m..(s + 1) * m];
-            s12.iter().map(|col| dense_dot(row, col)).collect()
-        })
+        .map(|s| g_cols.iter().map(|col| col[s]).collect())
         .collect();
     let h: Vec<Vec<u64>> = s21
         .iter()
