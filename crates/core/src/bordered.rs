@@ -102,10 +102,10 @@ impl Bordered {
         for (i, &(a, b)) in edges.iter().enumerate() {
             map.insert(edge_key(a, b), Equation::Base(i as u32));
         }
-        // A loss costs about 4 k m^2 field operations in S, and a rebuild about A0's
-        // size, every m_max / k losses: the total is least near m_max ~ size^(1/3)
-        // (measured: 3 size^(1/3), 130 at n = 3,000 and 190 at 10^4 in 3D, is within
-        // 10% of the best bound). P's columns bound it too.
+        // A loss costs about 3 k m^2 field operations in S, and a rebuild about A0's
+        // size every m_max / k losses: the total is least near m_max ~ size^(1/3).
+        // 3 size^(1/3) is 130 at n = 3,000 in 3D, where bounds of 48, 80 and 256 each
+        // made half-attrition slower (measured). P's columns bound it too.
         let by_time = 3 * (factors.size() as f64).cbrt() as usize;
         let by_memory = SLACK_BYTES / (8 * factors.n_cols()).max(1);
         Ok(Some(Bordered {
