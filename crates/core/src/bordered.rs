@@ -55,7 +55,8 @@ pub struct Bordered {
     slack_cols: Vec<Option<Vec<u64>>>,
     /// The rows of C over the unknown columns, as (column, value).
     border: Vec<Vec<(u32, u64)>>,
-    /// S^{-1}, slacks x border rows, row-major.
+    /// S^{-1}, slacks x border rows, row-major with rows of length `capacity` (grown in
+    /// place, so a loss allocates nothing for it).
     s_inv: Vec<u64>,
     capacity: usize,
 }
@@ -108,14 +109,15 @@ impl Bordered {
         // made half-attrition slower (measured). P's columns bound it too.
         let by_time = 3 * (factors.size() as f64).cbrt() as usize;
         let by_memory = SLACK_BYTES / (8 * factors.n_cols()).max(1);
+        let capacity = by_time.min(by_memory).clamp(16, 512);
         Ok(Some(Bordered {
             dim,
             factors,
             rows: map,
             slack_cols: Vec::new(),
             border: Vec::new(),
-            s_inv: Vec::new(),
-            capacity: by_time.min(by_memory).clamp(16, 512),
+            s_inv: filled(capacity * capacity, 0u64)?,
+            capacity,
         }))
     }
 
@@ -207,7 +209,7 @@ impl Bordered {
     fn times_s_inv(&self, b: &[u64]) -> Vec<u64> {
         let m = b.len();
         (0..m)
-            .map(|s| dense_dot(&self.s_inv[s * m..(s + 1) * m], b))
+            .map(|s| dense_dot(&self.s_inv[s * self.capacity..s * self.capacity + m], b))
             .collect()
     }
 
@@ -222,6 +224,12 @@ impl Bordered {
         coords: &[u64],
     ) -> Result<()> {
         let (dim, k, m) = (self.dim, neighbors.len(), self.border.len());
+        if m + k > self.capacity {
+            return Err(CoreError::Invalid(format!(
+                "a border of {m} rows has no room for {k} more (at most {})",
+                self.capacity
+            )));
+        }
         if added.len() + dim != k || solved.z_cols.len() != k {
             return Err(CoreError::Invalid(format!(
                 "a bordered update needs {} new links for a vertex of degree {k}, got {}",
@@ -247,7 +255,14 @@ impl Bordered {
             .iter()
             .map(|r| solved.slack_cols.iter().map(|p| row_times(r, p)).collect())
             .collect();
-        self.s_inv = grow_inverse(&self.s_inv, m, &solved.z_cols, &s21, &s22)?;
+        grow_inverse(
+            &mut self.s_inv,
+            self.capacity,
+            m,
+            &solved.z_cols,
+            &s21,
+            &s22,
+        )?;
         for &u in neighbors {
             self.rows.remove(&edge_key(v, u));
         }
@@ -276,70 +291,69 @@ impl Bordered {
     }
 }
 
-/// The inverse of [[S, S12], [S21, S22]] from S^{-1} (`m` x `m`): the block inverse
-/// with T = S22 - S21 S^{-1} S12. `g_cols` holds the columns of G = S^{-1} S12 (length
-/// m each), `s21` and `s22` the new rows.
+/// Grows S^{-1} (`m` x `m`, rows of length `ld` in `s_inv`) in place to the inverse of
+/// [[S, S12], [S21, S22]] by the block inverse with T = S22 - S21 S^{-1} S12.
+/// `g_cols` holds the columns of G = S^{-1} S12 (length m each), `s21` and `s22` the
+/// new rows. If T is singular nothing is written.
 fn grow_inverse(
-    s_inv: &[u64],
+    s_inv: &mut [u64],
+    ld: usize,
     m: usize,
     g_cols: &[Vec<u64>],
     s21: &[Vec<u64>],
     s22: &[Vec<u64>],
-) -> Result<Vec<u64>> {
+) -> Result<()> {
     let k = g_cols.len();
-    // G (m x k) by rows, H = S21 S^{-1} (k x m).
-    let g: Vec<Vec<u64>> = (0..m)
-        .map(|s| g_cols.iter().map(|col| col[s]).collect())
-        .collect();
+    let row = |s: usize| s * ld..s * ld + m;
+    // H = S21 S^{-1} (k x m), then T and its inverse, before anything is written.
     let h: Vec<Vec<u64>> = s21
         .iter()
-        .map(|r| {
-            let mut acc = vec![Acc::default(); m];
-            for (s, &x) in r.iter().enumerate() {
-                if x != 0 {
-                    for (a, &y) in acc.iter_mut().zip(&s_inv[s * m..(s + 1) * m]) {
-                        a.add(x, y);
-                    }
-                }
-            }
-            acc.iter().map(Acc::value).collect()
-        })
+        .map(|r| combine_rows(r.iter().enumerate().map(|(s, &x)| (x, &s_inv[row(s)])), m))
         .collect();
     let mut t = filled(k * k, 0u64)?;
     for r in 0..k {
         for c in 0..k {
-            let gc = g.iter().map(|row| row[c]);
-            let sg = dense_dot_iter(s21[r].iter().copied().zip(gc));
+            let sg = dense_dot_iter(s21[r].iter().copied().zip(g_cols[c].iter().copied()));
             t[r * k + c] = field::sub(s22[r][c], sg);
         }
     }
     let ti = invert(&t, k)
         .ok_or_else(|| CoreError::Invalid("the bordered rigidity system became singular".into()))?;
-    let n = m + k;
-    let mut out = filled(n * n, 0u64)?;
-    // X21 = -T^{-1} H, X22 = T^{-1}, X12 = -G T^{-1}, X11 = S^{-1} - G X21.
-    for t_row in 0..k {
-        let dst = &mut out[(m + t_row) * n..(m + t_row + 1) * n];
-        for j in 0..m {
-            let col = h.iter().map(|hr| hr[j]);
-            dst[j] = field::neg(dense_dot_iter(
-                ti[t_row * k..(t_row + 1) * k].iter().copied().zip(col),
-            ));
-        }
-        dst[m..].copy_from_slice(&ti[t_row * k..(t_row + 1) * k]);
+    // X21 = -T^{-1} H, X22 = T^{-1} (new rows); X12 = -G T^{-1}, X11 = S^{-1} - G X21.
+    for a in 0..k {
+        let x21 = combine_rows((0..k).map(|r| (field::neg(ti[a * k + r]), &h[r][..])), m);
+        let dst = &mut s_inv[(m + a) * ld..(m + a) * ld + m + k];
+        dst[..m].copy_from_slice(&x21);
+        dst[m..].copy_from_slice(&ti[a * k..(a + 1) * k]);
     }
+    let (old, new) = s_inv.split_at_mut(m * ld);
     for s in 0..m {
+        let gs: Vec<u64> = g_cols.iter().map(|col| col[s]).collect();
+        let x21_rows = (0..k).map(|a| (gs[a], &new[a * ld..a * ld + m]));
+        let gx = combine_rows(x21_rows, m);
+        let dst = &mut old[s * ld..s * ld + m + k];
+        for (x, y) in dst[..m].iter_mut().zip(gx) {
+            *x = field::sub(*x, y);
+        }
         for r in 0..k {
             let col = (0..k).map(|c| ti[c * k + r]);
-            out[s * n + m + r] = field::neg(dense_dot_iter(g[s].iter().copied().zip(col)));
-        }
-        for j in 0..m {
-            let col = (0..k).map(|t_row| out[(m + t_row) * n + j]);
-            let gx = dense_dot_iter(g[s].iter().copied().zip(col));
-            out[s * n + j] = field::sub(s_inv[s * m + j], gx);
+            dst[m + r] = field::neg(dense_dot_iter(gs.iter().copied().zip(col)));
         }
     }
-    Ok(out)
+    Ok(())
+}
+
+/// Sum of `coef * row` over the pairs (rows of length at least `m`, first `m` used).
+fn combine_rows<'a>(pairs: impl Iterator<Item = (u64, &'a [u64])>, m: usize) -> Vec<u64> {
+    let mut acc = vec![Acc::default(); m];
+    for (c, row) in pairs {
+        if c != 0 {
+            for (a, &y) in acc.iter_mut().zip(&row[..m]) {
+                a.add(c, y);
+            }
+        }
+    }
+    acc.iter().map(Acc::value).collect()
 }
 
 /// The inverse of the `k` x `k` row-major matrix `a` over F_p, or `None` if singular.
@@ -500,7 +514,8 @@ mod tests {
                 .unwrap()
                 .expect("a Henneberg formation is isostatic");
             // One system for the whole run, so the border grows to hundreds of rows.
-            kept.capacity = usize::MAX;
+            kept.capacity = 2000;
+            kept.s_inv = vec![0; 2000 * 2000];
             for _ in 0..losses {
                 let live: Vec<u32> = g
                     .vertices()
