@@ -77,7 +77,8 @@ pub struct EliminationOptions<'a> {
     pub priority: Option<Vec<u32>>,
     /// When to finish on a dense matrix; `None` for the default policy.
     pub dense: Option<DenseSwitch>,
-    /// Asked per vertex eliminated (and per row of dense work); `None` never stops.
+    /// Asked per vertex eliminated (and per column and per panel of dense work); `None`
+    /// never stops.
     pub stop: Option<&'a Interrupt<'a>>,
 }
 
@@ -87,6 +88,10 @@ pub struct EliminationOptions<'a> {
 pub struct DenseSwitch {
     pub min_rows: usize,
     pub fill: f64,
+    /// Threads of the dense phase's trailing updates: 0 for the machine's cores, on
+    /// panels with enough work to pay for starting them; k > 0 for k on every panel.
+    /// The result does not depend on it.
+    pub threads: usize,
 }
 
 impl DenseSwitch {
@@ -96,10 +101,12 @@ impl DenseSwitch {
     pub const DEFAULT: DenseSwitch = DenseSwitch {
         min_rows: 64,
         fill: 0.2,
+        threads: 0,
     };
     pub const NEVER: DenseSwitch = DenseSwitch {
         min_rows: usize::MAX,
         fill: f64::INFINITY,
+        threads: 0,
     };
 }
 
@@ -115,6 +122,7 @@ pub struct Elimination {
     is_pivot: Vec<bool>,
     ops: Vec<Op>,
     recorded: bool,
+    dense_block: Option<(usize, usize)>,
 }
 
 /// Working state of one elimination run.
@@ -144,6 +152,8 @@ struct Work<'a> {
     /// Vertices not eliminated that some active row touches.
     live_vertices: usize,
     scratch: Scratch,
+    /// Rows and columns of the dense finish, once it ran.
+    dense_block: Option<(usize, usize)>,
 }
 
 /// Buffers of `eliminate`, kept between vertices to avoid allocating per vertex.
@@ -165,6 +175,18 @@ struct Scratch {
     sources: Vec<(u32, u64)>,
     gained: Vec<u32>,
     lost: Vec<u32>,
+    /// Per row of `set` that is a pivot: its place in `piv_order`.
+    piv_index: Vec<u32>,
+    /// The vertices of the vertex's pivot rows (without the vertex), sorted.
+    union: Vec<u32>,
+    /// The pivot rows over `union`: `panel[(j * dim + c) * dim + k]` is pivot k's entry
+    /// in column c of `union[j]` (zero for k beyond the pivots, so that every dot product
+    /// has `dim` terms).
+    panel: Vec<u64>,
+    /// Multipliers of one updated row, per pivot (`dim` of them, zero beyond the pivots).
+    factors: Vec<u64>,
+    /// The updated row being built.
+    out: SparseRow,
 }
 
 impl Scratch {
@@ -251,6 +273,7 @@ impl Elimination {
             active_nnz: 0,
             live_vertices: 0,
             scratch: Scratch::default(),
+            dense_block: None,
         };
         w.run()?;
         Ok(Elimination {
@@ -262,6 +285,7 @@ impl Elimination {
             is_pivot: w.is_pivot,
             ops: w.ops,
             recorded: options.record,
+            dense_block: w.dense_block,
         })
     }
 
@@ -303,6 +327,12 @@ impl Elimination {
     /// Number of stored non-zero vertex blocks of U (a measure of fill).
     pub fn u_blocks(&self) -> usize {
         self.rows.iter().map(|r| r.verts.len()).sum()
+    }
+
+    /// Rows and columns of the dense matrix the elimination finished on (`None`: it
+    /// stayed sparse).
+    pub fn dense_block(&self) -> Option<(usize, usize)> {
+        self.dense_block
     }
 
     pub fn n_ops(&self) -> usize {
@@ -648,6 +678,7 @@ impl Work<'_> {
         for k in 0..sc.piv_order.len() {
             self.finish_pivot_row(v, sc.piv_order[k], &mut sc, stamp);
         }
+        self.pivot_panel(v, &mut sc);
         for t in 0..sc.set.len() {
             if !sc.is_piv[t] {
                 self.update_row(v, t, &mut sc, stamp);
@@ -749,10 +780,47 @@ impl Work<'_> {
         }
         sc.sources_of(i);
         if !sc.sources.is_empty() {
-            self.rows[ri] = self.combine(r, &sc.sources, None);
+            self.rows[ri] = self.combine(r, &sc.sources);
         }
         self.active[ri] = false;
         self.is_pivot[ri] = true;
+    }
+
+    /// The pivot rows of `v` (final) as one dense panel over the union of their vertices
+    /// without `v`: every other row at `v` takes the same rows, each with its own
+    /// multipliers.
+    fn pivot_panel(&self, v: u32, sc: &mut Scratch) {
+        let dim = self.dim;
+        sc.piv_index.clear();
+        sc.piv_index.resize(sc.set.len(), u32::MAX);
+        for (k, &i) in sc.piv_order.iter().enumerate() {
+            sc.piv_index[i] = k as u32;
+        }
+        sc.union.clear();
+        for &i in &sc.piv_order {
+            let row = &self.rows[sc.set[i] as usize];
+            sc.union
+                .extend(row.verts.iter().copied().filter(|&u| u != v));
+        }
+        sc.union.sort_unstable();
+        sc.union.dedup();
+        sc.panel.clear();
+        sc.panel.resize(sc.union.len() * dim * dim, 0);
+        for (k, &i) in sc.piv_order.iter().enumerate() {
+            let row = &self.rows[sc.set[i] as usize];
+            let mut j = 0;
+            for (b, &u) in row.verts.iter().enumerate() {
+                if u == v {
+                    continue;
+                }
+                while sc.union[j] < u {
+                    j += 1;
+                }
+                for c in 0..dim {
+                    sc.panel[(j * dim + c) * dim + k] = row.vals[b * dim + c];
+                }
+            }
+        }
     }
 
     /// Row `set[t]`, not a pivot: subtract the pivots, drop v's (now zero) block, and
@@ -760,13 +828,19 @@ impl Work<'_> {
     fn update_row(&mut self, v: u32, t: usize, sc: &mut Scratch, stamp: u32) {
         let r = sc.set[t];
         let ri = r as usize;
-        sc.sources_of(t);
-        let new = self.combine(r, &sc.sources, Some(v));
-        let old = std::mem::replace(&mut self.rows[ri], new);
-        let newv = &self.rows[ri].verts;
-        self.active_nnz = self.active_nnz + newv.len() - old.verts.len();
-        support_changes(&old.verts, newv, &mut sc.gained, &mut sc.lost);
-        if newv.is_empty() {
+        sc.factors.clear();
+        sc.factors.resize(self.dim, 0);
+        for &(i, f) in &sc.by_target[sc.start[t] as usize..sc.start[t + 1] as usize] {
+            sc.factors[sc.piv_index[i as usize] as usize] = f;
+        }
+        let mut out = std::mem::take(&mut sc.out);
+        panel_update(self.dim, &self.rows[ri], v, sc, &mut out);
+        let row = &mut self.rows[ri];
+        self.active_nnz = self.active_nnz + out.verts.len() - row.verts.len();
+        replace_contents(&mut row.verts, &out.verts);
+        replace_contents(&mut row.vals, &out.vals);
+        sc.out = out;
+        if row.verts.is_empty() {
             self.active[ri] = false;
             self.active_rows -= 1;
         }
@@ -795,8 +869,8 @@ impl Work<'_> {
     }
 
     /// `rows[target] - sum f * rows[source]` by a merge of the sorted supports, without
-    /// the block of `drop` and without zero blocks.
-    fn combine(&self, target: u32, sources: &[(u32, u64)], drop: Option<u32>) -> SparseRow {
+    /// zero blocks.
+    fn combine(&self, target: u32, sources: &[(u32, u64)]) -> SparseRow {
         let dim = self.dim;
         let t = &self.rows[target as usize];
         let srcs: Vec<&SparseRow> = sources
@@ -839,8 +913,7 @@ impl Work<'_> {
                     cs[i] = j + 1;
                 }
             }
-            if Some(u) == drop || out.vals[base..].iter().all(|&x| x == 0) {
-                debug_assert!(Some(u) != drop || out.vals[base..].iter().all(|&x| x == 0));
+            if out.vals[base..].iter().all(|&x| x == 0) {
                 out.vals.truncate(base);
             } else {
                 out.verts.push(u);
@@ -856,6 +929,7 @@ impl Work<'_> {
     /// its pivots at once, accumulating products in u128 and reducing once per entry.
     fn dense_finish(&mut self) -> Result<()> {
         let mut d = Dense::gather(self)?;
+        self.dense_block = Some((d.rows.len(), d.c));
         let mut panel_start = 0;
         while panel_start < d.c {
             let panel_end = (panel_start + PANEL).min(d.c);
@@ -909,28 +983,109 @@ impl Work<'_> {
     }
 }
 
-/// Which entries of `old` and `new` (sorted) are only in one: `lost` old \ new,
-/// `gained` new \ old.
-fn support_changes(old: &[u32], new: &[u32], gained: &mut Vec<u32>, lost: &mut Vec<u32>) {
-    gained.clear();
-    lost.clear();
-    let (mut a, mut b) = (0, 0);
-    while a < old.len() || b < new.len() {
-        if b == new.len() || (a < old.len() && old[a] < new[b]) {
-            lost.push(old[a]);
-            a += 1;
-        } else if a == old.len() || new[b] < old[a] {
-            gained.push(new[b]);
-            b += 1;
-        } else {
-            a += 1;
-            b += 1;
+/// `row - sum_k factors[k] * (pivot k)` into `out`, with the pivots as `sc.panel` over
+/// `sc.union`, without the block of `v` and without zero blocks; the vertices it lost
+/// and gained into `sc.lost` and `sc.gained`.
+fn panel_update(dim: usize, row: &SparseRow, v: u32, sc: &mut Scratch, out: &mut SparseRow) {
+    // A literal dimension lets the compiler unroll the block loops.
+    match dim {
+        2 => panel_update_in(2, row, v, sc, out),
+        3 => panel_update_in(3, row, v, sc, out),
+        _ => panel_update_in(dim, row, v, sc, out),
+    }
+}
+
+/// `panel_update`; each entry takes its products in a u128 and is reduced once.
+#[inline(always)]
+fn panel_update_in(dim: usize, row: &SparseRow, v: u32, sc: &mut Scratch, out: &mut SparseRow) {
+    let (tv, un) = (&row.verts, &sc.union);
+    out.verts.clear();
+    out.vals.clear();
+    out.vals.resize((tv.len() + un.len()) * dim, 0);
+    sc.gained.clear();
+    sc.lost.clear();
+    let (mut a, mut b) = (0usize, 0usize);
+    while a < tv.len() || b < un.len() {
+        let ut = tv.get(a).copied().unwrap_or(u32::MAX);
+        let uu = un.get(b).copied().unwrap_or(u32::MAX);
+        let u = ut.min(uu);
+        let (in_t, in_u) = (ut == u, uu == u);
+        let dst = &mut out.vals[out.verts.len() * dim..(out.verts.len() + 1) * dim];
+        let mut nonzero = false;
+        for (c, x) in dst.iter_mut().enumerate() {
+            let mut y = if in_t { row.vals[a * dim + c] } else { 0 };
+            if in_u {
+                let col = &sc.panel[(b * dim + c) * dim..(b * dim + c + 1) * dim];
+                y = field::sub(y, dot(&sc.factors[..dim], col));
+            }
+            *x = y;
+            nonzero |= y != 0;
+        }
+        a += in_t as usize;
+        b += in_u as usize;
+        debug_assert!(u != v || !nonzero);
+        if u != v && nonzero {
+            out.verts.push(u);
+            if !in_t {
+                sc.gained.push(u);
+            }
+        } else if in_t {
+            sc.lost.push(u);
         }
     }
+    out.vals.truncate(out.verts.len() * dim);
+}
+
+/// `dst = src`, in `dst`'s allocation when it is big enough (no copy of the old
+/// contents when it is not).
+fn replace_contents<T: Copy>(dst: &mut Vec<T>, src: &[T]) {
+    if dst.capacity() < src.len() {
+        *dst = Vec::with_capacity(src.len());
+    } else {
+        dst.clear();
+    }
+    dst.extend_from_slice(src);
+}
+
+/// Products a u128 accumulator takes before a reduction: each is below 2^122, so 32 of
+/// them stay below 2^127.
+const ACC: usize = 32;
+
+/// `sum_k a[k] * b[k]` reduced, with one reduction per `ACC` products.
+#[inline(always)]
+fn dot(a: &[u64], b: &[u64]) -> u64 {
+    if a.len() <= ACC {
+        let mut acc: u128 = 0;
+        for (&x, &y) in a.iter().zip(b) {
+            acc += (x as u128) * (y as u128);
+        }
+        return field::reduce_u128(acc);
+    }
+    let mut total = 0u64;
+    for (ca, cb) in a.chunks(ACC).zip(b.chunks(ACC)) {
+        let mut acc: u128 = 0;
+        for (&x, &y) in ca.iter().zip(cb) {
+            acc += (x as u128) * (y as u128);
+        }
+        total = field::add(total, field::reduce_u128(acc));
+    }
+    total
 }
 
 /// Columns per panel of the dense phase.
 const PANEL: usize = 32;
+
+/// Products of a trailing update per thread, at least (about a millisecond: a thread
+/// costs tens of microseconds to start).
+const THREAD_WORK: usize = 1 << 20;
+
+/// `row -= l * ut` for one row of the trailing block: `ut[col * kp + k]`, `kp = l.len()`
+/// (at most `PANEL = ACC`: one reduction per entry).
+fn row_update(row: &mut [u64], l: &[u64], ut: &[u64]) {
+    for (x, col) in row.iter_mut().zip(ut.chunks_exact(l.len())) {
+        *x = field::sub(*x, dot(l, col));
+    }
+}
 
 /// The dense phase: the active rows over the live vertices as one matrix.
 struct Dense {
@@ -948,6 +1103,9 @@ struct Dense {
     lmul: Vec<u64>,
     seg: Vec<u64>,
     ut: Vec<u64>,
+    /// Threads the trailing updates may use, and the products a panel needs per thread.
+    threads: usize,
+    thread_work: usize,
 }
 
 impl Dense {
@@ -987,6 +1145,11 @@ impl Dense {
             lmul: filled(a * PANEL, 0)?,
             seg: Vec::with_capacity(c),
             ut: Vec::new(),
+            threads: match w.dense.threads {
+                0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
+                k => k,
+            },
+            thread_work: if w.dense.threads == 0 { THREAD_WORK } else { 0 },
         })
     }
 
@@ -1068,13 +1231,16 @@ impl Dense {
         }
     }
 
-    /// The remaining rows take all the panel's pivots at once on the trailing columns.
+    /// The remaining rows take all the panel's pivots at once on the trailing columns,
+    /// split over the machine's cores when the panel is big enough (the rows are
+    /// independent; the interruption is asked once per panel).
     fn update_trailing(
         &mut self,
         ppiv: &[(usize, usize)],
         end: usize,
         stop: &Interrupt,
     ) -> Result<()> {
+        stop.check()?;
         let (c, kp) = (self.c, ppiv.len());
         let trail = c - end;
         // Transposed trailing block of the panel's pivot rows: ut[col * kp + k].
@@ -1085,22 +1251,34 @@ impl Dense {
                 self.ut[x * kp + k] = y;
             }
         }
+        let mut take = vec![false; self.rows.len()];
         for &t in &self.remaining {
-            stop.check()?;
-            let t = t as usize;
-            let l = &self.lmul[t * PANEL..t * PANEL + kp];
-            if l.iter().all(|&x| x == 0) {
-                continue;
-            }
-            let trow = &mut self.m[t * c + end..(t + 1) * c];
-            for (x, col) in trow.iter_mut().zip(self.ut.chunks_exact(kp)) {
-                // kp <= 32 products below 2^122 each: the sum stays below 2^127.
-                let mut acc: u128 = 0;
-                for (&lk, &uk) in l.iter().zip(col) {
-                    acc += (lk as u128) * (uk as u128);
+            let l = &self.lmul[t as usize * PANEL..t as usize * PANEL + kp];
+            take[t as usize] = l.iter().any(|&x| x != 0);
+        }
+        let mut jobs: Vec<(&mut [u64], &[u64])> = self
+            .m
+            .chunks_exact_mut(c)
+            .zip(self.lmul.chunks_exact(PANEL))
+            .zip(&take)
+            .filter(|(_, &t)| t)
+            .map(|((row, l), _)| (&mut row[end..], &l[..kp]))
+            .collect();
+        let ut = &self.ut;
+        let work = jobs.len() * trail * kp;
+        let threads = self
+            .threads
+            .min(work.checked_div(self.thread_work).unwrap_or(usize::MAX))
+            .max(1);
+        if threads == 1 {
+            jobs.iter_mut().for_each(|(row, l)| row_update(row, l, ut));
+        } else {
+            let per = jobs.len().div_ceil(threads).max(1);
+            std::thread::scope(|s| {
+                for chunk in jobs.chunks_mut(per) {
+                    s.spawn(move || chunk.iter_mut().for_each(|(row, l)| row_update(row, l, ut)));
                 }
-                *x = field::sub(*x, field::reduce_u128(acc));
-            }
+            });
         }
         Ok(())
     }
@@ -1185,16 +1363,29 @@ pub(crate) mod tests {
             .collect()
     }
 
-    /// Sparse only, dense from the start, and a switch part-way.
-    const POLICIES: [DenseSwitch; 3] = [
+    /// Sparse only, dense from the start, and a switch part-way; the dense ones also
+    /// with their trailing updates split over 3 and 2 threads on every panel.
+    pub(crate) const POLICIES: [DenseSwitch; 5] = [
         DenseSwitch::NEVER,
         DenseSwitch {
             min_rows: 0,
             fill: 0.0,
+            threads: 0,
         },
         DenseSwitch {
             min_rows: 6,
             fill: 0.3,
+            threads: 0,
+        },
+        DenseSwitch {
+            min_rows: 0,
+            fill: 0.0,
+            threads: 3,
+        },
+        DenseSwitch {
+            min_rows: 6,
+            fill: 0.3,
+            threads: 2,
         },
     ];
 
@@ -1311,6 +1502,90 @@ pub(crate) mod tests {
             }
         }
         assert!(differs > 10, "{differs}");
+    }
+
+    /// Rigidity matrices as the check builds them (`generic::rigidity_row` at random
+    /// coordinates) of random Henneberg formations: uniform (random vehicles, the fill-in
+    /// worst case: these end on a dense block) and geometric, each as built (isostatic),
+    /// over-braced (random extra links, repeated ones included: dependent rows),
+    /// flexible and over-braced (links removed, others added), and with every vehicle in
+    /// the plane z = 0 (special positions: many dependent rows inside the dense block).
+    /// Every policy and thread count gives the rank of plain Gaussian elimination, its
+    /// independent rows are a basis, and threads do not change which rows those are.
+    #[test]
+    fn rigidity_matrices_match_the_dense_reference_on_every_family() {
+        use crate::generic::rigidity_row;
+        use crate::henneberg::random_henneberg;
+        use rand::RngExt;
+        let mut default_dense = 0;
+        for seed in 0..3u64 {
+            for (dim, n) in [(3usize, 90usize), (2, 80)] {
+                for geometric in [false, true] {
+                    let built = random_henneberg(n, dim, 0.3, geometric, seed, &Interrupt::never())
+                        .unwrap();
+                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                    let mut extra = |k: usize| -> Vec<(u32, u32)> {
+                        (0..k)
+                            .map(|_| {
+                                let a = rng.random_range(0..n as u32 - 1);
+                                (a, rng.random_range(a + 1..n as u32))
+                            })
+                            .collect()
+                    };
+                    let braced = [built.edges.clone(), extra(n / 4)].concat();
+                    let flexible = [built.edges[n / 8..].to_vec(), extra(n / 16)].concat();
+                    let coords = field::random_coords(n, dim, seed + 11);
+                    let mut flat = coords.clone();
+                    flat.iter_mut()
+                        .skip(dim - 1)
+                        .step_by(dim)
+                        .for_each(|z| *z = 0);
+                    for (edges, xy) in [
+                        (&built.edges, &coords),
+                        (&braced, &coords),
+                        (&flexible, &coords),
+                        (&braced, &flat),
+                    ] {
+                        let rows: Vec<SparseRow> = edges
+                            .iter()
+                            .map(|&(a, b)| rigidity_row(dim, xy, a, b))
+                            .collect();
+                        let dense = to_dense(dim, n, &rows);
+                        let want = dense_rank(dense.clone());
+                        let mut bases: Vec<Vec<bool>> = Vec::new();
+                        for (p, policy) in
+                            [DenseSwitch::DEFAULT].iter().chain(&POLICIES).enumerate()
+                        {
+                            let e =
+                                Elimination::new(dim, n, rows.clone(), opts(false, None, *policy))
+                                    .unwrap();
+                            let case = format!("seed {seed} dim {dim} {policy:?}");
+                            assert_eq!(e.rank(), want, "{case}");
+                            if p == 0 || p == 4 {
+                                let basis: Vec<Vec<u64>> = dense
+                                    .iter()
+                                    .zip(e.independent())
+                                    .filter(|(_, &b)| b)
+                                    .map(|(r, _)| r.clone())
+                                    .collect();
+                                assert_eq!(dense_rank(basis), want, "{case}");
+                            }
+                            if p == 0 && !geometric && dim == 3 {
+                                default_dense += e.dense_block().is_some() as usize;
+                            }
+                            bases.push(e.independent().to_vec());
+                        }
+                        // POLICIES[3] and [4] are [1] and [2] with threads.
+                        assert_eq!(bases[2], bases[4]);
+                        assert_eq!(bases[3], bases[5]);
+                    }
+                }
+            }
+        }
+        // The default switch goes dense on the over-braced uniform formations in 3D (both
+        // positions; at this size not on the sparser two), so its dense finish is checked
+        // too; the forced policies always end dense.
+        assert_eq!(default_dense, 3 * 2);
     }
 
     fn row_times(dim: usize, row: &SparseRow, x: &[u64]) -> u64 {

@@ -1,0 +1,46 @@
+//! The 3D check (`generic::rigidity_rank`: the elimination over F_p at random
+//! coordinates) of a random Henneberg formation, CPU and wall time, best of `reps`; the
+//! families of benchmarks/run.py (geometric: nearest vehicles, uniform: random ones).
+//!
+//! Usage: `cargo run --release --bin check3d -- n family [reps] [dim]`.
+
+use std::time::Instant;
+
+use closeranks_core::field::random_coords;
+use closeranks_core::generic::rigidity_rank;
+use closeranks_core::henneberg::random_henneberg;
+use closeranks_core::Interrupt;
+
+/// Process CPU time (user + system) in seconds, from /proc/self/stat (clock ticks).
+fn cpu() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let n: usize = args.get(1).map_or(10_000, |s| s.parse().expect("n"));
+    let family = args.get(2).map_or("uniform", String::as_str);
+    let reps: usize = args.get(3).map_or(3, |s| s.parse().expect("reps"));
+    let dim: usize = args.get(4).map_or(3, |s| s.parse().expect("dim"));
+    let built = random_henneberg(n, dim, 0.3, family != "uniform", 1, &Interrupt::never())
+        .expect("formation");
+    let coords = random_coords(n, dim, 7);
+    let (mut best_cpu, mut best_wall) = (f64::INFINITY, f64::INFINITY);
+    let mut rank = 0;
+    for _ in 0..reps {
+        let (c, t) = (cpu(), Instant::now());
+        rank = rigidity_rank(dim, &coords, &built.edges, &Interrupt::never())
+            .expect("rank")
+            .rank;
+        best_wall = best_wall.min(t.elapsed().as_secs_f64());
+        best_cpu = best_cpu.min(cpu() - c);
+    }
+    println!(
+        "{family} n={n} dim={dim} links={} rank={rank}: best of {reps}: cpu {best_cpu:.3} s, wall {best_wall:.3} s",
+        built.edges.len()
+    );
+}
