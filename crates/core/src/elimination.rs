@@ -1079,11 +1079,23 @@ const PANEL: usize = 32;
 /// costs tens of microseconds to start).
 const THREAD_WORK: usize = 1 << 20;
 
-/// `row -= l * ut` for one row of the trailing block: `ut[col * kp + k]`, `kp = l.len()`
-/// (at most `PANEL = ACC`: one reduction per entry).
-fn row_update(row: &mut [u64], l: &[u64], ut: &[u64]) {
-    for (x, col) in row.iter_mut().zip(ut.chunks_exact(l.len())) {
-        *x = field::sub(*x, dot(l, col));
+/// `row -= l * ut` for one row of the trailing block: `ut[j * kp + k]`, `kp = l.len()`
+/// (at most `PANEL = ACC`: one reduction per entry), for the columns `cols[j]` (all
+/// columns in order when `None`).
+fn row_update(row: &mut [u64], l: &[u64], ut: &[u64], cols: Option<&[u32]>) {
+    let kp = l.len();
+    match cols {
+        None => {
+            for (x, col) in row.iter_mut().zip(ut.chunks_exact(kp)) {
+                *x = field::sub(*x, dot(l, col));
+            }
+        }
+        Some(cols) => {
+            for (&j, col) in cols.iter().zip(ut.chunks_exact(kp)) {
+                let x = &mut row[j as usize];
+                *x = field::sub(*x, dot(l, col));
+            }
+        }
     }
 }
 
@@ -1103,6 +1115,8 @@ struct Dense {
     lmul: Vec<u64>,
     seg: Vec<u64>,
     ut: Vec<u64>,
+    /// The trailing columns some pivot row of the panel is non-zero in.
+    cols: Vec<u32>,
     /// Threads the trailing updates may use, and the products a panel needs per thread.
     threads: usize,
     thread_work: usize,
@@ -1145,6 +1159,7 @@ impl Dense {
             lmul: filled(a * PANEL, 0)?,
             seg: Vec::with_capacity(c),
             ut: Vec::new(),
+            cols: Vec::new(),
             threads: match w.dense.threads {
                 0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
                 k => k,
@@ -1242,15 +1257,7 @@ impl Dense {
     ) -> Result<()> {
         stop.check()?;
         let (c, kp) = (self.c, ppiv.len());
-        let trail = c - end;
-        // Transposed trailing block of the panel's pivot rows: ut[col * kp + k].
-        self.ut.clear();
-        self.ut.resize(trail * kp, 0);
-        for (k, &(pk, _)) in ppiv.iter().enumerate() {
-            for (x, &y) in self.m[pk * c + end..(pk + 1) * c].iter().enumerate() {
-                self.ut[x * kp + k] = y;
-            }
-        }
+        let sparse = self.panel_columns(ppiv, end);
         let mut take = vec![false; self.rows.len()];
         for &t in &self.remaining {
             let l = &self.lmul[t as usize * PANEL..t as usize * PANEL + kp];
@@ -1264,23 +1271,59 @@ impl Dense {
             .filter(|(_, &t)| t)
             .map(|((row, l), _)| (&mut row[end..], &l[..kp]))
             .collect();
-        let ut = &self.ut;
-        let work = jobs.len() * trail * kp;
+        let (ut, cols) = (&self.ut, sparse.then_some(&self.cols[..]));
+        let work = jobs.len() * ut.len();
         let threads = self
             .threads
             .min(work.checked_div(self.thread_work).unwrap_or(usize::MAX))
             .max(1);
         if threads == 1 {
-            jobs.iter_mut().for_each(|(row, l)| row_update(row, l, ut));
+            jobs.iter_mut()
+                .for_each(|(row, l)| row_update(row, l, ut, cols));
         } else {
             let per = jobs.len().div_ceil(threads).max(1);
             std::thread::scope(|s| {
                 for chunk in jobs.chunks_mut(per) {
-                    s.spawn(move || chunk.iter_mut().for_each(|(row, l)| row_update(row, l, ut)));
+                    s.spawn(move || {
+                        chunk
+                            .iter_mut()
+                            .for_each(|(row, l)| row_update(row, l, ut, cols))
+                    });
                 }
             });
         }
         Ok(())
+    }
+
+    /// The trailing block of the panel's pivot rows, transposed: `ut[x * kp + k]`. The
+    /// columns where all of them are zero do not change; when they are a quarter or more
+    /// (the first panels, over low-degree vertices, are sparse) they are left out:
+    /// `ut[j * kp + k]` is then column `cols[j]`, and the result is `true`.
+    fn panel_columns(&mut self, ppiv: &[(usize, usize)], end: usize) -> bool {
+        let (c, kp) = (self.c, ppiv.len());
+        let trail = c - end;
+        self.ut.clear();
+        self.ut.resize(trail * kp, 0);
+        for (k, &(pk, _)) in ppiv.iter().enumerate() {
+            for (x, &y) in self.m[pk * c + end..(pk + 1) * c].iter().enumerate() {
+                self.ut[x * kp + k] = y;
+            }
+        }
+        self.cols.clear();
+        for (x, col) in self.ut.chunks_exact(kp).enumerate() {
+            if col.iter().any(|&y| y != 0) {
+                self.cols.push(x as u32);
+            }
+        }
+        if self.cols.len() * 4 >= trail * 3 {
+            return false;
+        }
+        for (j, &x) in self.cols.iter().enumerate() {
+            let x = x as usize;
+            self.ut.copy_within(x * kp..(x + 1) * kp, j * kp);
+        }
+        self.ut.truncate(self.cols.len() * kp);
+        true
     }
 
     fn clear_multipliers(&mut self, ppiv: &[(usize, usize)]) {

@@ -2,10 +2,12 @@
 //! coordinates) of a random Henneberg formation, CPU and wall time, best of `reps`; the
 //! families of benchmarks/run.py (geometric: nearest vehicles, uniform: random ones).
 //!
-//! Usage: `cargo run --release --bin check3d -- n family [reps] [dim]`.
+//! Usage: `cargo run --release --bin check3d -- n family [reps] [dim]`; family `dense`
+//! times the dense finish alone, one thread, on n random rows over n columns.
 
 use std::time::Instant;
 
+use closeranks_core::elimination::{DenseSwitch, Elimination, EliminationOptions, SparseRow};
 use closeranks_core::field::random_coords;
 use closeranks_core::generic::rigidity_rank;
 use closeranks_core::henneberg::random_henneberg;
@@ -26,6 +28,9 @@ fn main() {
     let family = args.get(2).map_or("uniform", String::as_str);
     let reps: usize = args.get(3).map_or(3, |s| s.parse().expect("reps"));
     let dim: usize = args.get(4).map_or(3, |s| s.parse().expect("dim"));
+    if family == "dense" {
+        return dense_alone(n, reps);
+    }
     let built = random_henneberg(n, dim, 0.3, family != "uniform", 1, &Interrupt::never())
         .expect("formation");
     let coords = random_coords(n, dim, 7);
@@ -42,5 +47,40 @@ fn main() {
     println!(
         "{family} n={n} dim={dim} links={} rank={rank}: best of {reps}: cpu {best_cpu:.3} s, wall {best_wall:.3} s",
         built.edges.len()
+    );
+}
+
+/// The dense finish of `n` random rows over `n / 3` vertices of 3 columns, one thread.
+fn dense_alone(n: usize, reps: usize) {
+    let verts: Vec<u32> = (0..(n / 3) as u32).collect();
+    let vals = random_coords(n, verts.len() * 3, 5);
+    let rows: Vec<SparseRow> = vals
+        .chunks_exact(verts.len() * 3)
+        .map(|v| SparseRow {
+            verts: verts.clone(),
+            vals: v.to_vec(),
+        })
+        .collect();
+    let options = || EliminationOptions {
+        dense: Some(DenseSwitch {
+            min_rows: 0,
+            fill: 0.0,
+            threads: 1,
+        }),
+        ..Default::default()
+    };
+    let mut best = f64::INFINITY;
+    let mut rank = 0;
+    for _ in 0..reps {
+        let input = rows.clone();
+        let c = cpu();
+        rank = Elimination::new(3, verts.len(), input, options())
+            .expect("rank")
+            .rank();
+        best = best.min(cpu() - c);
+    }
+    println!(
+        "dense {n} x {} rank={rank}: best of {reps}: cpu {best:.3} s",
+        verts.len() * 3
     );
 }
