@@ -1,6 +1,7 @@
 //! The 3D check (`generic::rigidity_rank`: the elimination over F_p at random
 //! coordinates) of a random Henneberg formation, CPU and wall time, best of `reps`; the
-//! families of benchmarks/run.py (geometric: nearest vehicles, uniform: random ones).
+//! families of benchmarks/run.py (geometric: nearest vehicles, uniform: random ones;
+//! `braced`: uniform with n/10 random links more, some rows dependent).
 //!
 //! Usage: `cargo run --release --bin check3d -- n family [reps] [dim]`; family `dense`
 //! times the dense finish alone, one thread, on n random rows over n columns.
@@ -31,21 +32,40 @@ fn main() {
     if family == "dense" {
         return dense_alone(n, reps);
     }
-    let built = random_henneberg(n, dim, 0.3, family != "uniform", 1, &Interrupt::never())
-        .expect("formation");
+    let geometric = family == "geometric";
+    let mut built =
+        random_henneberg(n, dim, 0.3, geometric, 1, &Interrupt::never()).expect("formation");
+    if family == "braced" {
+        let mut x = 88_172_645_463_325_252u64;
+        let mut below = |m: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % m
+        };
+        for _ in 0..n / 10 {
+            let a = below(n as u64 - 1) as u32;
+            let b = a + 1 + below(n as u64 - 1 - a as u64) as u32;
+            built.edges.push((a, b));
+        }
+    }
     let coords = random_coords(n, dim, 7);
     let (mut best_cpu, mut best_wall) = (f64::INFINITY, f64::INFINITY);
-    let mut rank = 0;
+    let (mut rank, mut basis) = (0, 0u64);
     for _ in 0..reps {
         let (c, t) = (cpu(), Instant::now());
-        rank = rigidity_rank(dim, &coords, &built.edges, &Interrupt::never())
-            .expect("rank")
-            .rank;
+        let r = rigidity_rank(dim, &coords, &built.edges, &Interrupt::never()).expect("rank");
+        rank = r.rank;
+        // Which links are independent, as one FNV-1a hash: equal across builds when the
+        // elimination chose the same pivot rows.
+        basis = r.independent.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+        });
         best_wall = best_wall.min(t.elapsed().as_secs_f64());
         best_cpu = best_cpu.min(cpu() - c);
     }
     println!(
-        "{family} n={n} dim={dim} links={} rank={rank}: best of {reps}: cpu {best_cpu:.3} s, wall {best_wall:.3} s",
+        "{family} n={n} dim={dim} links={} rank={rank} basis {basis:016x}: best of {reps}: cpu {best_cpu:.3} s, wall {best_wall:.3} s",
         built.edges.len()
     );
 }
