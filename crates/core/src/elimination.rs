@@ -5,10 +5,14 @@
 //! one touched by the fewest active rows (lazy heap, ties by slot). Eliminating a vertex
 //! reduces its `dim` columns among the rows touching it: up to `dim` of them become pivot
 //! rows (rows of U, leaving the active set), preferring the shortest, which limits fill
-//! (or the lowest priority, see `EliminationOptions::priority`); the others are updated by the pivots (their support becomes the union of the
-//! supports) and rows that become zero are dependent. Once the active rows are dense
+//! (or the lowest priority, see `EliminationOptions::priority`); the others are updated
+//! by the pivots (their support becomes the union of the supports) and rows that become
+//! zero are dependent. All of them take the same pivot rows, gathered once per vertex
+//! into a dense panel over the union of their supports. Once the active rows are dense
 //! enough over the remaining vertices (see `DenseSwitch`), the rest is reduced as a
-//! dense matrix, in panels.
+//! dense matrix, in panels of columns whose trailing updates are split over the
+//! machine's cores. Threads and the grouping of the arithmetic do not change any
+//! result: the pivots, U and the recorded operations are the same elements of F_p.
 //!
 //! The row operations can be recorded, which gives
 //! - `solve`: x with R_P x = b_P on the pivot rows P, x supported on the pivot columns
