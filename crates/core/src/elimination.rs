@@ -1079,6 +1079,13 @@ fn dot(a: &[u64], b: &[u64]) -> u64 {
 /// Columns per panel of the dense phase.
 const PANEL: usize = 32;
 
+/// The cores this process may use, asked once (the question reads the scheduler's
+/// affinity and the cgroup limits).
+fn machine_threads() -> usize {
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
+}
+
 /// Products of a trailing update per thread, at least (about a millisecond: a thread
 /// costs tens of microseconds to start).
 const THREAD_WORK: usize = 1 << 20;
@@ -1165,7 +1172,7 @@ impl Dense {
             ut: Vec::new(),
             cols: Vec::new(),
             threads: match w.dense.threads {
-                0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
+                0 => machine_threads(),
                 k => k,
             },
             thread_work: if w.dense.threads == 0 { THREAD_WORK } else { 0 },
