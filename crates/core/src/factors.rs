@@ -13,10 +13,6 @@ use crate::error::{CoreError, Result};
 use crate::field;
 use crate::memory::{filled, with_capacity};
 
-/// Factors smaller than this (operations and entries) solve faster on one thread than
-/// a thread takes to start (about 50 us) and share the work.
-const PARALLEL_SIZE: usize = 50_000;
-
 /// `x = R_P^{-1} b` for the pivot rows `P` of a recorded elimination, as
 /// [`Elimination::solve`] computes it.
 ///
@@ -161,36 +157,11 @@ impl Factors {
         self.solve_positions(&mut b)
     }
 
-    /// [`solve_unit`](Self::solve_unit) for each of `rows`, spread over the machine's
-    /// cores when the factors are big enough for a thread to pay (the solves are
-    /// independent and read the factors only).
+    /// [`solve_unit`](Self::solve_unit) for each of `rows`. (Two threads, one solve
+    /// each, were measured slower on 2 cores at 3,000 and 10^4 vertices in 3D: a solve
+    /// of 0.5-2 ms does not pay for starting them.)
     pub fn solve_units(&self, rows: &[usize]) -> Result<Vec<Vec<u64>>> {
-        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-        let threads = cores.min(rows.len());
-        if threads <= 1 || self.size() < PARALLEL_SIZE {
-            return rows.iter().map(|&r| self.solve_unit(r)).collect();
-        }
-        std::thread::scope(|scope| {
-            let workers: Vec<_> = rows
-                .chunks(rows.len().div_ceil(threads))
-                .map(|chunk| {
-                    scope.spawn(move || {
-                        chunk
-                            .iter()
-                            .map(|&r| self.solve_unit(r))
-                            .collect::<Result<Vec<_>>>()
-                    })
-                })
-                .collect();
-            let mut out = with_capacity(rows.len())?;
-            for w in workers {
-                let solved = w
-                    .join()
-                    .map_err(|_| CoreError::Invalid("a solve thread failed".into()))??;
-                out.extend(solved);
-            }
-            Ok(out)
-        })
+        rows.iter().map(|&r| self.solve_unit(r)).collect()
     }
 
     /// The solution for the right-hand side `b` by position (overwritten: the forward
