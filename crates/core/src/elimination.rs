@@ -1400,6 +1400,16 @@ pub(crate) mod tests {
         rank
     }
 
+    /// The rows of `dense` that `e` found independent.
+    fn independent_rows(dense: &[Vec<u64>], e: &Elimination) -> Vec<Vec<u64>> {
+        dense
+            .iter()
+            .zip(e.independent())
+            .filter(|(_, &b)| b)
+            .map(|(r, _)| r.clone())
+            .collect()
+    }
+
     fn to_dense(dim: usize, n: usize, rows: &[SparseRow]) -> Vec<Vec<u64>> {
         rows.iter()
             .map(|row| {
@@ -1487,12 +1497,7 @@ pub(crate) mod tests {
             for policy in POLICIES {
                 let e = Elimination::new(dim, n, rows.clone(), opts(false, None, policy)).unwrap();
                 assert_eq!(e.rank(), want, "seed {seed} {policy:?}");
-                let basis: Vec<Vec<u64>> = dense
-                    .iter()
-                    .zip(e.independent())
-                    .filter(|(_, &b)| b)
-                    .map(|(r, _)| r.clone())
-                    .collect();
+                let basis = independent_rows(&dense, &e);
                 assert_eq!(basis.len(), e.rank());
                 assert_eq!(dense_rank(basis), e.rank());
             }
@@ -1635,12 +1640,7 @@ pub(crate) mod tests {
                             let case = format!("seed {seed} dim {dim} {policy:?}");
                             assert_eq!(e.rank(), want, "{case}");
                             if p == 0 || p == 4 {
-                                let basis: Vec<Vec<u64>> = dense
-                                    .iter()
-                                    .zip(e.independent())
-                                    .filter(|(_, &b)| b)
-                                    .map(|(r, _)| r.clone())
-                                    .collect();
+                                let basis = independent_rows(&dense, &e);
                                 assert_eq!(dense_rank(basis), want, "{case}");
                             }
                             if p == 0 && !geometric && dim == 3 {

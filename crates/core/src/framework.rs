@@ -375,26 +375,7 @@ impl Framework {
             v,
             stop,
         )?;
-        let deficiency = mo.deficiency();
-        let mut added = greedy(&mut mo, candidates, deficiency, stop)?;
-        let missing = deficiency - added.len();
-        if missing == 0 {
-            self.remove_vertex(v)?;
-            for &(a, b) in &added {
-                self.add_edge(a, b)?;
-            }
-            if self.pebble.is_none() {
-                self.rank = Some(self.rigid_rank());
-            }
-        } else {
-            added.clear();
-        }
-        Ok(Loss {
-            neighbors,
-            added,
-            deficiency,
-            missing,
-        })
+        self.judge_and_lose(v, neighbors, &mut mo, candidates, stop)
     }
 
     /// The motion oracle of an isostatic formation in dimension 3 and up, from the kept
@@ -435,32 +416,49 @@ impl Framework {
             motions,
             n,
         )?;
+        let loss = self.judge_and_lose(v, neighbors, &mut mo, candidates, stop)?;
+        // A failed update only costs the next loss a fresh system.
+        if loss.missing > 0
+            || kept
+                .apply(v, &loss.neighbors, solved, &loss.added, &self.coords)
+                .is_ok()
+        {
+            self.kept.0 = Some(kept);
+        }
+        Ok(Some(loss))
+    }
+
+    /// The greedy over `candidates` judged by `mo`; if they make up its deficiency, `v`
+    /// (with former `neighbors`) is lost and they are added; nothing changes when some
+    /// are missing.
+    fn judge_and_lose(
+        &mut self,
+        v: u32,
+        neighbors: Vec<u32>,
+        mo: &mut MotionOracle,
+        candidates: &[(u32, u32)],
+        stop: &Interrupt,
+    ) -> Result<Loss> {
         let deficiency = mo.deficiency();
-        let mut added = greedy(&mut mo, candidates, deficiency, stop)?;
+        let mut added = greedy(mo, candidates, deficiency, stop)?;
         let missing = deficiency - added.len();
         if missing == 0 {
             self.remove_vertex(v)?;
             for &(a, b) in &added {
                 self.add_edge(a, b)?;
             }
-            self.rank = Some(self.rigid_rank());
-            // A failed update only costs the next loss a fresh system.
-            if kept
-                .apply(v, &neighbors, solved, &added, &self.coords)
-                .is_ok()
-            {
-                self.kept.0 = Some(kept);
+            if self.pebble.is_none() {
+                self.rank = Some(self.rigid_rank());
             }
         } else {
             added.clear();
-            self.kept.0 = Some(kept);
         }
-        Ok(Some(Loss {
+        Ok(Loss {
             neighbors,
             added,
             deficiency,
             missing,
-        }))
+        })
     }
 
     fn build_kept_system(&self, stop: &Interrupt) -> Result<Option<Box<Bordered>>> {

@@ -26,14 +26,9 @@ fn shuffle<T>(xs: &mut [T], rng: &mut XorShift) {
     }
 }
 
-/// Process CPU time (user + system) in seconds, from /proc/self/stat (clock ticks).
-fn cpu() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = after.split_whitespace().collect();
-    let ticks = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
-    (ticks(11) + ticks(12)) / 100.0
-}
+#[path = "../cpu.rs"]
+mod cpu;
+use cpu::cpu;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

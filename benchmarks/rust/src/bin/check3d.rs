@@ -14,14 +14,9 @@ use closeranks_core::generic::rigidity_rank;
 use closeranks_core::henneberg::random_henneberg;
 use closeranks_core::Interrupt;
 
-/// Process CPU time (user + system) in seconds, from /proc/self/stat (clock ticks).
-fn cpu() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = after.split_whitespace().collect();
-    let ticks = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
-    (ticks(11) + ticks(12)) / 100.0
-}
+#[path = "../cpu.rs"]
+mod cpu;
+use cpu::cpu;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
