@@ -29,10 +29,10 @@ use crate::elimination::{Elimination, EliminationOptions};
 use crate::error::{CoreError, Result};
 use crate::factors::Factors;
 use crate::field;
-use crate::generic::{diff, rigidity_row};
+use crate::generic::{diff, rigidity_rows};
 use crate::graph::edge_key;
 use crate::interrupt::Interrupt;
-use crate::memory::{filled, with_capacity};
+use crate::memory::filled;
 
 /// Memory the slack columns of P may take, in bytes.
 const SLACK_BYTES: usize = 64 << 20;
@@ -76,17 +76,16 @@ pub struct LossMotions {
 }
 
 impl Bordered {
-    /// The system of the formation with these `edges` (all live) over `n_slots` slots,
-    /// or `None` if the edges are not independent (the formation is not isostatic).
+    /// The system of the formation with these `edges` (all live; `coords` has `dim`
+    /// per slot), or `None` if the edges are not independent (the formation is not
+    /// isostatic).
     pub fn build(
         dim: usize,
         coords: &[u64],
-        n_slots: usize,
         edges: &[(u32, u32)],
         stop: &Interrupt,
     ) -> Result<Option<Self>> {
-        let mut rows = with_capacity(edges.len())?;
-        rows.extend(edges.iter().map(|&(a, b)| rigidity_row(dim, coords, a, b)));
+        let (n_slots, rows) = rigidity_rows(dim, coords, edges)?;
         let opts = EliminationOptions {
             record: true,
             stop: Some(stop),
@@ -510,7 +509,7 @@ mod tests {
             let mut g = graph(n, &henneberg(dim, n, 0.3, &mut rng));
             let coords = random_coords(n, dim, seed);
             let never = Interrupt::never();
-            let mut kept = Bordered::build(dim, &coords, n, &g.edges(), &never)
+            let mut kept = Bordered::build(dim, &coords, &g.edges(), &never)
                 .unwrap()
                 .expect("a Henneberg formation is isostatic");
             // One system for the whole run, so the border grows to hundreds of rows.
@@ -548,7 +547,7 @@ mod tests {
         let coords = random_coords(n, dim, 3);
         let never = Interrupt::never();
         let g = graph(n, &edges);
-        let kept = Bordered::build(dim, &coords, n, &edges, &never)
+        let kept = Bordered::build(dim, &coords, &edges, &never)
             .unwrap()
             .unwrap();
         let v = (0..n as u32)
@@ -568,7 +567,7 @@ mod tests {
         // An extra link makes the formation over-braced: no system.
         let extra = (1..n as u32).find(|&u| !g.has_edge(0, u)).unwrap();
         edges.push((0, extra));
-        assert!(Bordered::build(dim, &coords, n, &edges, &never)
+        assert!(Bordered::build(dim, &coords, &edges, &never)
             .unwrap()
             .is_none());
     }

@@ -13,8 +13,8 @@ use crate::error::{CoreError, Result};
 use crate::field;
 use crate::memory::{filled, with_capacity};
 
-/// `x = R_P^{-1} b` for the pivot rows `P` of a recorded elimination, as
-/// [`Elimination::solve`] computes it.
+/// `x = R_P^{-1} e_r` (unit right-hand sides) for the pivot rows `P` of a recorded
+/// elimination, as [`Elimination::solve`] computes it.
 ///
 /// Rows and columns are renumbered by pivot position (the pivot rows first, in
 /// elimination order, then the dependent rows), so a solve sweeps its vectors in order
@@ -111,10 +111,6 @@ impl Factors {
         Ok(out)
     }
 
-    pub fn n_rows(&self) -> usize {
-        self.n_rows
-    }
-
     pub fn n_cols(&self) -> usize {
         self.n_cols
     }
@@ -127,23 +123,6 @@ impl Factors {
     /// Does column `c` hold a pivot (an unknown of the square system)?
     pub fn is_pivot_col(&self, c: usize) -> bool {
         self.is_pivot_col.get(c).copied().unwrap_or(false)
-    }
-
-    /// Solves with right-hand side `b` (one entry per row); entries at dependent rows
-    /// are ignored.
-    pub fn solve(&self, b: &[u64]) -> Result<Vec<u64>> {
-        if b.len() != self.n_rows {
-            return Err(CoreError::Invalid(format!(
-                "right-hand side has {} entries for {} rows",
-                b.len(),
-                self.n_rows
-            )));
-        }
-        let mut by_position = filled(self.n_rows, 0u64)?;
-        for (&x, &p) in b.iter().zip(&self.row_pos) {
-            by_position[p as usize] = field::reduce(x);
-        }
-        self.solve_positions(&mut by_position)
     }
 
     /// Solves with the unit right-hand side of `row`.
@@ -232,9 +211,7 @@ mod tests {
             for r in [0, edges.len() / 2, edges.len() - 1] {
                 let mut rhs = vec![0u64; edges.len()];
                 rhs[r] = 1;
-                rhs[(r + 7) % edges.len()] = 12345;
-                let want = elim.solve(&rhs).unwrap();
-                assert_eq!(flat.solve(&rhs).unwrap(), want);
+                assert_eq!(flat.solve_unit(r).unwrap(), elim.solve(&rhs).unwrap());
             }
             let rows: Vec<usize> = (0..6).map(|i| (i * 5 + 3) % edges.len()).collect();
             for (x, &r) in flat.solve_units(&rows).unwrap().iter().zip(&rows) {
@@ -259,7 +236,6 @@ mod tests {
             ..Default::default()
         };
         let flat = Factors::new(&Elimination::new(2, 3, rows, opts).unwrap()).unwrap();
-        assert!(flat.solve(&[0u64; 3]).is_err());
         assert!(flat.solve_unit(2).is_err());
         assert!(flat.solve_units(&[0, 5]).is_err());
     }

@@ -402,10 +402,11 @@ impl Framework {
                 _ => return Ok(None),
             },
         };
-        let solved = kept.motions(v, &neighbors, stop)?;
+        let mut solved = kept.motions(v, &neighbors, stop)?;
         let lost: Vec<(u32, u32)> = neighbors.iter().map(|&u| (v, u)).collect();
         let kept_rank = self.graph.n_edges() - neighbors.len();
-        let motions = solved.motions.clone();
+        // The oracle takes the motions; `apply` needs only the rest of the solves.
+        let motions = std::mem::take(&mut solved.motions);
         let mut mo = MotionOracle::from_motions(
             dim,
             &self.coords,
@@ -463,7 +464,7 @@ impl Framework {
 
     fn build_kept_system(&self, stop: &Interrupt) -> Result<Option<Box<Bordered>>> {
         let edges = self.graph.edges();
-        let built = Bordered::build(self.dim, &self.coords, self.graph.n_slots(), &edges, stop)?;
+        let built = Bordered::build(self.dim, &self.coords, &edges, stop)?;
         Ok(built.map(Box::new))
     }
 

@@ -76,8 +76,7 @@ impl MotionOracle {
             .filter(|&r| indep[r])
             .collect();
         let lost_basis: Vec<(u32, u32)> = lost_rows.iter().map(|&r| lost[r - kept.len()]).collect();
-        let after = n.saturating_sub(1);
-        let deficiency = (dim * after - trivial_motions(dim, after)).saturating_sub(kept_rank);
+        let deficiency = deficiency_after_loss(dim, n, kept_rank);
         let motions = solve_motions(dim, &elim, vertices, &lost_rows, stop)?;
         Ok(MotionOracle {
             dim,
@@ -118,14 +117,13 @@ impl MotionOracle {
                 lost_basis.len()
             )));
         }
-        let after = n.saturating_sub(1);
         Ok(MotionOracle {
             dim,
             coords: coords.iter().map(|&x| field::reduce(x)).collect(),
             index,
             lost_vertex: Some(lost_vertex),
             kept_rank,
-            deficiency: (dim * after - trivial_motions(dim, after)).saturating_sub(kept_rank),
+            deficiency: deficiency_after_loss(dim, n, kept_rank),
             lost_basis,
             motions,
             basis: Vec::new(),
@@ -255,6 +253,13 @@ impl MotionOracle {
         self.accepted.push((a, b));
         Ok(true)
     }
+}
+
+/// Links a repair must add after one of `n` vertices is lost, `kept_rank` the rank of
+/// the links kept: (d(n-1) - trivial) - rank(kept).
+fn deficiency_after_loss(dim: usize, n: usize, kept_rank: usize) -> usize {
+    let after = n.saturating_sub(1);
+    (dim * after - trivial_motions(dim, after)).saturating_sub(kept_rank)
 }
 
 /// Slot -> position in `vertices` (u32::MAX for slots not listed); each once.

@@ -147,10 +147,9 @@ fn float_rows<'py>(
     rows: &Bound<'py, PyAny>,
     width: usize,
 ) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
-    match rows_of(rows, width, coordinate)? {
-        Some(values) => Ok(Some(table(py, &values, width)?)),
-        None => Ok(None),
-    }
+    rows_of(rows, width, coordinate)?
+        .map(|values| table(py, &values, width))
+        .transpose()
 }
 
 /// `rows` (lists of `width` Python ints within 64 bits, not bools) as an (n, width)
@@ -168,10 +167,9 @@ fn int_rows<'py>(
             None
         }
     };
-    match rows_of(rows, width, number)? {
-        Some(values) => Ok(Some(table(py, &values, width)?)),
-        None => Ok(None),
-    }
+    rows_of(rows, width, number)?
+        .map(|values| table(py, &values, width))
+        .transpose()
 }
 
 /// A float coordinate of a file (a Python float, or an int rounded as `float()` does);
