@@ -9,19 +9,27 @@
 //!
 //! ```text
 //! [A0 E] [x]   [b0]     E: a unit column (a slack) freeing each deleted row of A0,
-//! [C  D] [z] = [b1]     C: the rows added since: each new link, and x_c = 0 for each
-//!                          column of a lost vertex; D: a unit entry freeing each
-//!                          deleted row of C.
+//! [C  D] [z] = [b1]     C: the rows of the links added since; D: a unit entry
+//!                          freeing each deleted row of C.
 //! ```
 //!
-//! A deleted row keeps its place and its slack frees it, so the system is square, and
-//! it is nonsingular exactly when the links form a basis of the formation's rigidity
-//! matroid with the same pins. With P = A0^{-1} E and the Schur complement
-//! S = D - C P (m x m, m the border's size), a solve is one solve with A0 and one
-//! product with S^{-1}, kept dense and grown by the block inverse; the motions are read
-//! at the lost vertex's neighbours only. Each loss of a vertex of degree k borders k
-//! rows and k slacks; past [`Bordered::capacity`] (time and memory), or when a lost
-//! vertex holds one of the pinned columns, the owner builds the system afresh.
+//! A lost vertex v keeps `dim` of its links' rows, unfreed ("ghost rows"): their
+//! directions p_v - p_u are independent, so they fix v's coordinates whatever the
+//! others are, and v's coordinates appear in no other live row (a vertex lost earlier
+//! may hold one of its ghost rows towards v, which then fixes that vertex from v's). By
+//! induction over the losses, latest first, the ghost rows determine the lost vertices'
+//! coordinates from the live ones and constrain nothing else. So the system is square,
+//! and it is nonsingular exactly when the live links form a basis of the formation's
+//! rigidity matroid with the same pins; its solution on the live vertices is the
+//! formation's. (Setting a lost vertex's columns to zero instead takes `dim` border rows
+//! and `dim` slacks more per loss, so the border fills twice as fast.)
+//!
+//! With P = A0^{-1} E and the Schur complement S = D - C P (m x m, m the border's
+//! size), a solve is one solve with A0 and one product with S^{-1}, kept dense and grown
+//! by the block inverse; the motions are read at the lost vertex's neighbours only. The
+//! loss of a vertex of degree k borders its k - dim new links and frees k - dim rows;
+//! past [`Bordered::capacity`] (time and memory), or when a lost vertex holds one of
+//! the pinned columns, the owner builds the system afresh.
 
 use std::collections::HashMap;
 
@@ -103,9 +111,10 @@ impl Bordered {
             map.insert(edge_key(a, b), Equation::Base(i as u32));
         }
         // A loss costs about 3 k m^2 field operations in S, and a rebuild about A0's
-        // size every m_max / k losses: the total is least near m_max ~ size^(1/3).
-        // 3 size^(1/3) is 130 at n = 3,000 in 3D, where bounds of 48, 80 and 256 each
-        // made half-attrition slower (measured). P's columns bound it too.
+        // size every m_max / (k - dim) losses: the total is least near m_max ~
+        // size^(1/3). 3 size^(1/3) is 130 at n = 3,000 in 3D, where bounds of 48, 80
+        // and 256 each made half-attrition slower, and 2 and 4 times size^(1/3) were
+        // no faster with ghost rows (measured). P's columns bound it too.
         let by_time = 3 * (factors.size() as f64).cbrt() as usize;
         let by_memory = SLACK_BYTES / (8 * factors.n_cols()).max(1);
         let capacity = by_time.min(by_memory).clamp(16, 512);
@@ -134,7 +143,7 @@ impl Bordered {
     /// `v` is an unknown (not pinned) and the border has room.
     pub fn can_lose(&self, v: u32, degree: usize) -> bool {
         let base = v as usize * self.dim;
-        self.border.len() + degree <= self.capacity
+        self.border.len() + degree.saturating_sub(self.dim) <= self.capacity
             && (base..base + self.dim).all(|c| self.factors.is_pivot_col(c))
     }
 
@@ -218,17 +227,11 @@ impl Bordered {
         &mut self,
         v: u32,
         neighbors: &[u32],
-        solved: LossMotions,
+        mut solved: LossMotions,
         added: &[(u32, u32)],
         coords: &[u64],
     ) -> Result<()> {
         let (dim, k, m) = (self.dim, neighbors.len(), self.border.len());
-        if m + k > self.capacity {
-            return Err(CoreError::Invalid(format!(
-                "a border of {m} rows has no room for {k} more (at most {})",
-                self.capacity
-            )));
-        }
         if added.len() + dim != k || solved.z_cols.len() != k {
             return Err(CoreError::Invalid(format!(
                 "a bordered update needs {} new links for a vertex of degree {k}, got {}",
@@ -236,11 +239,29 @@ impl Bordered {
                 added.len()
             )));
         }
-        let mut new_rows: Vec<Vec<(u32, u64)>> = added
+        if m + added.len() > self.capacity {
+            return Err(CoreError::Invalid(format!(
+                "a border of {m} rows has no room for {} more (at most {})",
+                added.len(),
+                self.capacity
+            )));
+        }
+        let ghosts = ghost_links(dim, coords, v, neighbors).ok_or_else(|| {
+            CoreError::Invalid(
+                "the lost vertex's links span fewer directions than its dimension".into(),
+            )
+        })?;
+        let freed: Vec<usize> = (0..k).filter(|i| !ghosts.contains(i)).collect();
+        let new_slacks: Vec<Option<Vec<u64>>> =
+            freed.iter().map(|&i| solved.slack_cols[i].take()).collect();
+        let g_cols: Vec<Vec<u64>> = freed
+            .iter()
+            .map(|&i| std::mem::take(&mut solved.z_cols[i]))
+            .collect();
+        let new_rows: Vec<Vec<(u32, u64)>> = added
             .iter()
             .map(|&(a, b)| self.link_row(coords, a, b))
             .collect();
-        new_rows.extend((0..dim).map(|c| vec![((v as usize * dim + c) as u32, 1u64)]));
         // The new blocks of S = D - C P: old rows x new slacks (from the solves), new
         // rows x every slack (D is zero there: new rows are not deleted).
         let row_times = |row: &[(u32, u64)], col: &Option<Vec<u64>>| {
@@ -252,16 +273,9 @@ impl Bordered {
             .collect();
         let s22: Vec<Vec<u64>> = new_rows
             .iter()
-            .map(|r| solved.slack_cols.iter().map(|p| row_times(r, p)).collect())
+            .map(|r| new_slacks.iter().map(|p| row_times(r, p)).collect())
             .collect();
-        grow_inverse(
-            &mut self.s_inv,
-            self.capacity,
-            m,
-            &solved.z_cols,
-            &s21,
-            &s22,
-        )?;
+        grow_inverse(&mut self.s_inv, self.capacity, m, &g_cols, &s21, &s22)?;
         for &u in neighbors {
             self.rows.remove(&edge_key(v, u));
         }
@@ -270,7 +284,7 @@ impl Bordered {
                 .insert(edge_key(a, b), Equation::Border((m + t) as u32));
         }
         self.border.extend(new_rows);
-        self.slack_cols.extend(solved.slack_cols);
+        self.slack_cols.extend(new_slacks);
         Ok(())
     }
 
@@ -288,6 +302,37 @@ impl Bordered {
         }
         row
     }
+}
+
+/// Which `dim` of the lost vertex v's links (indices into `neighbors`) stay in the
+/// system as ghost rows: the first whose directions p_v - p_u are independent, so that
+/// they fix v's coordinates given the rest, or `None` if there are not `dim` such.
+fn ghost_links(dim: usize, coords: &[u64], v: u32, neighbors: &[u32]) -> Option<Vec<usize>> {
+    let mut kept: Vec<usize> = Vec::with_capacity(dim);
+    // Reduced directions, each with its pivot coordinate (row echelon over F_p).
+    let mut basis: Vec<(usize, Vec<u64>)> = Vec::with_capacity(dim);
+    for (i, &u) in neighbors.iter().enumerate() {
+        let mut d: Vec<u64> = (0..dim).map(|c| diff(dim, coords, v, u, c)).collect();
+        for (pc, b) in &basis {
+            let f = d[*pc];
+            if f != 0 {
+                for (x, &y) in d.iter_mut().zip(b) {
+                    *x = field::sub_mul(*x, f, y);
+                }
+            }
+        }
+        let Some(pc) = d.iter().position(|&x| x != 0) else {
+            continue;
+        };
+        let inv = field::inv(d[pc])?;
+        d.iter_mut().for_each(|x| *x = field::mul(*x, inv));
+        basis.push((pc, d));
+        kept.push(i);
+        if kept.len() == dim {
+            return Some(kept);
+        }
+    }
+    None
 }
 
 /// Grows S^{-1} (`m` x `m`, rows of length `ld` in `s_inv`) in place to the inverse of
@@ -515,6 +560,9 @@ mod tests {
             // One system for the whole run, so the border grows to hundreds of rows.
             kept.capacity = 2000;
             kept.s_inv = vec![0; 2000 * 2000];
+            // Each loss borders its new links only: `dim` of the lost links stay as the
+            // rows that fix the lost vertex.
+            let mut new_links = 0;
             for _ in 0..losses {
                 let live: Vec<u32> = g
                     .vertices()
@@ -530,12 +578,10 @@ mod tests {
                     g.add_edge(a, b).unwrap();
                 }
                 kept.apply(v, &nbrs, solved, &added, &coords).unwrap();
+                new_links += added.len();
             }
-            assert!(
-                kept.border_size() > 3 * losses,
-                "border {}",
-                kept.border_size()
-            );
+            assert_eq!(kept.border_size(), new_links);
+            assert!(new_links > 2 * losses, "{new_links} new links");
         }
     }
 
