@@ -73,13 +73,19 @@ pub struct Bordered {
 /// keeps of the solves.
 #[derive(Clone, Debug)]
 pub struct LossMotions {
-    /// `motions[(i * k + f) * dim + c]`: coordinate c at neighbour i of the motion of
-    /// link f, links in the order of the neighbours.
+    /// The links (v, u) that are freed, u in the order of the neighbours: all but the
+    /// `dim` ghost rows. Their motions span the motions of the formation without v (the
+    /// ghost links' differ from combinations of them only at v, as the ghost rows' `dim`
+    /// directions at v are independent), so the oracle needs no others.
+    pub freed: Vec<(u32, u32)>,
+    /// `motions[(i * k' + f) * dim + c]`: coordinate c at neighbour i of the motion of
+    /// freed link f (k' of them).
     pub motions: Vec<u64>,
-    /// Per link: A0^{-1} e_i for a row i of A0 (the slack's column of P), or `None`.
+    /// Per freed link: A0^{-1} e_i for a row i of A0 (the slack's column of P), or
+    /// `None`.
     slack_cols: Vec<Option<Vec<u64>>>,
-    /// Per link: S^{-1} times its slack's column of S over the border rows so far (the
-    /// z of its solve), a column of S^{-1} S12 in the block inverse.
+    /// Per freed link: S^{-1} times its slack's column of S over the border rows so far
+    /// (the z of its solve), a column of S^{-1} S12 in the block inverse.
     z_cols: Vec<Vec<u64>>,
 }
 
@@ -154,18 +160,35 @@ impl Bordered {
             .ok_or(CoreError::NoSuchEdge(a, b))
     }
 
-    /// The motions of the links (v, u) for u in `neighbors`, at the neighbours.
-    pub fn motions(&self, v: u32, neighbors: &[u32], stop: &Interrupt) -> Result<LossMotions> {
-        let (dim, k, m) = (self.dim, neighbors.len(), self.border.len());
-        let mut out = LossMotions {
-            motions: filled(k * k * dim, 0u64)?,
-            slack_cols: Vec::with_capacity(k),
-            z_cols: Vec::with_capacity(k),
-        };
-        let equations: Vec<Equation> = neighbors
+    /// The motions of the freed links of `v` (see [`LossMotions`]), at `neighbors`.
+    pub fn motions(
+        &self,
+        v: u32,
+        neighbors: &[u32],
+        coords: &[u64],
+        stop: &Interrupt,
+    ) -> Result<LossMotions> {
+        let (dim, k) = (self.dim, neighbors.len());
+        let ghosts = ghost_links(dim, coords, v, neighbors).ok_or_else(|| {
+            CoreError::Invalid(
+                "the lost vertex's links span fewer directions than its dimension".into(),
+            )
+        })?;
+        let freed: Vec<(u32, u32)> = (0..k)
+            .filter(|i| !ghosts.contains(i))
+            .map(|i| (v, neighbors[i]))
+            .collect();
+        let k_freed = freed.len();
+        let equations: Vec<Equation> = freed
             .iter()
-            .map(|&u| self.equation(v, u))
+            .map(|&(a, b)| self.equation(a, b))
             .collect::<Result<_>>()?;
+        let mut out = LossMotions {
+            freed,
+            motions: filled(k * k_freed * dim, 0u64)?,
+            slack_cols: Vec::with_capacity(k_freed),
+            z_cols: Vec::with_capacity(k_freed),
+        };
         let base_rows: Vec<usize> = equations
             .iter()
             .filter_map(|e| match *e {
@@ -177,23 +200,7 @@ impl Bordered {
         let mut solved = self.factors.solve_units(&base_rows)?.into_iter();
         for (f, eq) in equations.into_iter().enumerate() {
             stop.check()?;
-            // z solves S z = b1 - C y0 with y0 = A0^{-1} b0; then x = y0 - P z. The
-            // right-hand side is also the new slack's column of S (D - C P there).
-            let (y0, rhs) = match eq {
-                Equation::Base(_) => {
-                    let y0 = solved
-                        .next()
-                        .ok_or_else(|| CoreError::Invalid("a solve is missing".into()))?;
-                    let cy: Vec<u64> = self.border.iter().map(|r| sparse_dot(r, &y0)).collect();
-                    (Some(y0), cy.iter().map(|&x| field::neg(x)).collect())
-                }
-                Equation::Border(j) => {
-                    let mut e = filled(m, 0u64)?;
-                    e[j as usize] = 1;
-                    (None, e)
-                }
-            };
-            let z = self.times_s_inv(&rhs);
+            let (y0, z) = self.solve_link(eq, &mut solved)?;
             for (i, &w) in neighbors.iter().enumerate() {
                 for c in 0..dim {
                     let q = w as usize * dim + c;
@@ -204,13 +211,43 @@ impl Bordered {
                         }
                     }
                     let base = y0.as_ref().map_or(0, |y| y[q]);
-                    out.motions[(i * k + f) * dim + c] = field::sub(base, acc.value());
+                    out.motions[(i * k_freed + f) * dim + c] = field::sub(base, acc.value());
                 }
             }
             out.slack_cols.push(y0);
             out.z_cols.push(z);
         }
         Ok(out)
+    }
+
+    /// One link's solve of the bordered system for the unit right-hand side of its
+    /// equation: y0 = A0^{-1} b0 (the next of `solved` for a row of A0) and z with
+    /// S z = b1 - C y0; the motion is y0 - P z. The right-hand side of z is also the
+    /// new slack's column of S (D - C P there).
+    fn solve_link(
+        &self,
+        eq: Equation,
+        solved: &mut impl Iterator<Item = Vec<u64>>,
+    ) -> Result<(Option<Vec<u64>>, Vec<u64>)> {
+        let (y0, rhs) = match eq {
+            Equation::Base(_) => {
+                let y0 = solved
+                    .next()
+                    .ok_or_else(|| CoreError::Invalid("a solve is missing".into()))?;
+                let minus_cy: Vec<u64> = self
+                    .border
+                    .iter()
+                    .map(|r| field::neg(sparse_dot(r, &y0)))
+                    .collect();
+                (Some(y0), minus_cy)
+            }
+            Equation::Border(j) => {
+                let mut e = filled(self.border.len(), 0u64)?;
+                e[j as usize] = 1;
+                (None, e)
+            }
+        };
+        Ok((y0, self.times_s_inv(&rhs)))
     }
 
     /// S^{-1} b for b over the border rows.
@@ -227,12 +264,12 @@ impl Bordered {
         &mut self,
         v: u32,
         neighbors: &[u32],
-        mut solved: LossMotions,
+        solved: LossMotions,
         added: &[(u32, u32)],
         coords: &[u64],
     ) -> Result<()> {
         let (dim, k, m) = (self.dim, neighbors.len(), self.border.len());
-        if added.len() + dim != k || solved.z_cols.len() != k {
+        if added.len() + dim != k || solved.z_cols.len() != added.len() {
             return Err(CoreError::Invalid(format!(
                 "a bordered update needs {} new links for a vertex of degree {k}, got {}",
                 k.saturating_sub(dim),
@@ -246,18 +283,6 @@ impl Bordered {
                 self.capacity
             )));
         }
-        let ghosts = ghost_links(dim, coords, v, neighbors).ok_or_else(|| {
-            CoreError::Invalid(
-                "the lost vertex's links span fewer directions than its dimension".into(),
-            )
-        })?;
-        let freed: Vec<usize> = (0..k).filter(|i| !ghosts.contains(i)).collect();
-        let new_slacks: Vec<Option<Vec<u64>>> =
-            freed.iter().map(|&i| solved.slack_cols[i].take()).collect();
-        let g_cols: Vec<Vec<u64>> = freed
-            .iter()
-            .map(|&i| std::mem::take(&mut solved.z_cols[i]))
-            .collect();
         let new_rows: Vec<Vec<(u32, u64)>> = added
             .iter()
             .map(|&(a, b)| self.link_row(coords, a, b))
@@ -273,9 +298,16 @@ impl Bordered {
             .collect();
         let s22: Vec<Vec<u64>> = new_rows
             .iter()
-            .map(|r| new_slacks.iter().map(|p| row_times(r, p)).collect())
+            .map(|r| solved.slack_cols.iter().map(|p| row_times(r, p)).collect())
             .collect();
-        grow_inverse(&mut self.s_inv, self.capacity, m, &g_cols, &s21, &s22)?;
+        grow_inverse(
+            &mut self.s_inv,
+            self.capacity,
+            m,
+            &solved.z_cols,
+            &s21,
+            &s22,
+        )?;
         for &u in neighbors {
             self.rows.remove(&edge_key(v, u));
         }
@@ -284,7 +316,7 @@ impl Bordered {
                 .insert(edge_key(a, b), Equation::Border((m + t) as u32));
         }
         self.border.extend(new_rows);
-        self.slack_cols.extend(new_slacks);
+        self.slack_cols.extend(solved.slack_cols);
         Ok(())
     }
 
@@ -516,8 +548,8 @@ mod tests {
         let never = Interrupt::never();
         let (dim, live) = (kept.dim, g.vertices());
         let nbrs = g.neighbors(v).to_vec();
-        let solved = kept.motions(v, &nbrs, &never).unwrap();
-        let lost = nbrs.iter().map(|&u| (v, u)).collect();
+        let solved = kept.motions(v, &nbrs, coords, &never).unwrap();
+        let lost = solved.freed.clone();
         let kept_rank = g.n_edges() - nbrs.len();
         let motions = solved.motions.clone();
         let mut mine =
@@ -601,7 +633,7 @@ mod tests {
             .unwrap();
         let nbrs = g.neighbors(v).to_vec();
         // A wrong number of new links is an error and changes nothing.
-        let solved = kept.motions(v, &nbrs, &never).unwrap();
+        let solved = kept.motions(v, &nbrs, &coords, &never).unwrap();
         let mut copy = kept.clone();
         assert!(copy.apply(v, &nbrs, solved, &[], &coords).is_err() || nbrs.len() == dim);
         assert_eq!(copy.border_size(), 0);
@@ -609,7 +641,8 @@ mod tests {
         let missing = (0..n as u32)
             .find(|&u| u != v && !g.has_edge(u, v))
             .unwrap();
-        assert!(kept.motions(v, &[missing], &never).is_err());
+        let with_missing: Vec<u32> = nbrs.iter().copied().chain([missing]).collect();
+        assert!(kept.motions(v, &with_missing, &coords, &never).is_err());
         // An extra link makes the formation over-braced: no system.
         let extra = (1..n as u32).find(|&u| !g.has_edge(0, u)).unwrap();
         edges.push((0, extra));

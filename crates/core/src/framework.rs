@@ -402,8 +402,8 @@ impl Framework {
                 _ => return Ok(None),
             },
         };
-        let mut solved = kept.motions(v, &neighbors, stop)?;
-        let lost: Vec<(u32, u32)> = neighbors.iter().map(|&u| (v, u)).collect();
+        let mut solved = kept.motions(v, &neighbors, &self.coords, stop)?;
+        let lost = solved.freed.clone();
         let kept_rank = self.graph.n_edges() - neighbors.len();
         // The oracle takes the motions; `apply` needs only the rest of the solves.
         let motions = std::mem::take(&mut solved.motions);

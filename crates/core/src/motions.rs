@@ -95,8 +95,9 @@ impl MotionOracle {
 
     /// The oracle for a loss whose motions are already known (by a kept system, see
     /// [`crate::bordered`]): `motions[(i * k' + f) * dim + c]` at the listed `vertices`
-    /// for the lost links `lost_basis` (all independent of the kept ones), `n` the live
-    /// vertices before the loss.
+    /// for the lost links `lost_basis` (independent of the kept ones, and enough of them
+    /// that these motions span the kept links' motions: see
+    /// [`crate::bordered::LossMotions`]), `n` the live vertices before the loss.
     #[allow(clippy::too_many_arguments)]
     pub fn from_motions(
         dim: usize,
