@@ -76,6 +76,40 @@ def test_degree_three_picks_one_of_the_three_pairs():
     assert len(r.added) == 1 and set(r.added[0]) <= set(nbrs)
 
 
+def centre_of_a_square():
+    """Vehicle "c" linked to the four corners of a square (an isostatic fan), the ids
+    not in slot order. Losing c: the pair (e, a) is sqrt(2) long, (e, b) and (d, a)
+    are both exactly 2 (a tie in cost and length)."""
+    return cr.Formation(
+        {"c": (0, 0), "e": (1, 0), "d": (0, 1), "b": (-1, 0), "a": (0, -1)},
+        [("c", "e"), ("c", "d"), ("c", "b"), ("c", "a"), ("e", "d"), ("d", "b"), ("b", "a")],
+    )
+
+
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"cost": lambda f, a, b: 0.0}, {"strategy": "low-degree"}, {"oracle": "motions"}],
+    ids=["shortest", "equal-costs", "low-degree", "motions"],
+)
+def test_ties_go_to_the_pair_of_lower_slots(options):
+    # (e, b) is slots (1, 3), (d, a) slots (2, 4): the tie goes to (e, b), whichever the
+    # strategy (low-degree: both cost 5) and the oracle
+    r = centre_of_a_square().lose("c", **options)
+    assert r.added == [("e", "a"), ("e", "b")]
+
+
+def test_core_lists_candidate_pairs_by_slots():
+    # closing.core sorts the candidates stably by cost and length alone: the ties stay
+    # in the order of Framework.candidate_pairs, which must be by slots (a < b, ascending)
+    f = cr.henneberg(60, dim=3, seed=4, history=False)
+    for v in f.vehicles[:30:3]:
+        f.lose(v)
+    fw = f.framework
+    for s in fw.vertices().tolist():
+        pairs = fw.candidate_pairs(s).tolist()
+        assert pairs == sorted(pairs) and all(a < b for a, b in pairs)
+
+
 def test_several_losses_in_a_row():
     f = cr.henneberg(60, dim=2, seed=5)
     lost = [7, 21, 33, 40, 2]

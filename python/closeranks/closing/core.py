@@ -71,23 +71,38 @@ class _Candidates:
 def _candidates(
     f: Formation, slot: int, options: LossOptions, prefer: Callable[[np.ndarray], np.ndarray] | None
 ) -> _Candidates:
-    cand = f.framework.candidate_pairs(slot).astype(np.int64)
+    cand = f.framework.candidate_pairs(slot).astype(np.int64)  # by slots: see _try_order
     n_all = len(cand)
     costs, lengths = candidate_costs(f, cand, options.strategy, options.cost)
     # Without `prefer` no candidate is preferred: the all-False key would not change the
     # (stable) order, so the common loss skips it and its count.
-    preferred = prefer(cand) if prefer is not None else np.zeros(len(cand), dtype=bool)
-    n_preferred_all = int(preferred.sum()) if prefer is not None else 0
+    preferred = prefer(cand) if prefer is not None else None
+    n_preferred_all = int(preferred.sum()) if preferred is not None else 0
     if options.max_range is not None:
         keep = lengths <= options.max_range
-        cand, costs, lengths, preferred = cand[keep], costs[keep], lengths[keep], preferred[keep]
-    if not cand.size:
-        order = np.zeros(0, dtype=np.int64)
-    elif prefer is None:
-        order = np.lexsort((cand[:, 1], cand[:, 0], lengths, costs))
-    else:
-        order = np.lexsort((cand[:, 1], cand[:, 0], lengths, costs, ~preferred))
-    return _Candidates(cand[order], costs[order], lengths[order], preferred[order], n_all, n_preferred_all)
+        cand, preferred = cand[keep], None if preferred is None else preferred[keep]
+        costs, lengths = _rows(keep, costs, lengths)
+    order = _try_order(costs, lengths, preferred)
+    costs, lengths = _rows(order, costs, lengths)
+    preferred = np.zeros(len(order), dtype=bool) if preferred is None else preferred[order]
+    return _Candidates(cand[order], costs, lengths, preferred, n_all, n_preferred_all)
+
+
+def _try_order(costs: np.ndarray, lengths: np.ndarray, preferred: np.ndarray | None) -> np.ndarray:
+    """The order the greedy tries candidates listed by slots (as the core's
+    ``candidate_pairs`` lists them: ``a < b``, ascending): the ``preferred`` ones first,
+    each group by cost, then length; the sort is stable, so ties stay in slot order."""
+    keys = [lengths] if costs is lengths else [lengths, costs]  # "shortest": one key
+    if preferred is not None:
+        keys.append(~preferred)
+    return np.lexsort(keys)
+
+
+def _rows(rows: np.ndarray, costs: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``costs[rows], lengths[rows]`` (``rows`` a mask or indices); costs that are the
+    lengths (``"shortest"``) stay the same array."""
+    kept = lengths[rows]
+    return kept if costs is lengths else costs[rows], kept
 
 
 def close_ranks(
@@ -122,8 +137,10 @@ def close_ranks(
     if missing:
         _refuse(f, vid, slot, checkpoint, restored, deficiency, missing, len(nbr_slots), options)
     f.forget_vehicle(vid)
-    row = {(a, b): i for i, (a, b) in enumerate(c.pairs.tolist())}  # tolist() gives ints
-    chosen = np.array([row[(a, b)] for a, b in added.tolist()], dtype=np.int64)
+    # The core returns the candidates it added as they were given: rows of c.pairs.
+    row = c.pairs.tolist().index
+    chosen = np.array([row(pair) for pair in added.tolist()], dtype=np.intp)
+    added_costs, added_lengths = _rows(chosen, c.costs, c.lengths)
     return Closing(
         slot,
         nbr_slots,
@@ -132,9 +149,9 @@ def close_ranks(
         c.lengths,
         c.preferred,
         c.n_preferred_all,
-        c.pairs[chosen].reshape(-1, 2),
-        c.costs[chosen],
-        c.lengths[chosen],
+        added.astype(np.int64),
+        added_costs,
+        added_lengths,
         c.preferred[chosen],
         int(deficiency),
         margin_before,
@@ -189,6 +206,13 @@ def make_repair(
     notes = list(c.notes)
     if after is not None and after.nearly_flexible:
         notes.append(f"the repaired formation is {after.verdict}")
+    length = float(np.add.reduce(c.added_lengths)) if total_length is None else total_length
+    if total_cost is not None:
+        cost = total_cost
+    elif c.added_costs is c.added_lengths and total_length is None:  # "shortest"
+        cost = length
+    else:
+        cost = float(np.add.reduce(c.added_costs))
     fw = f.framework
     dof = fw.dof()  # the verdicts of f.is_rigid() and f.is_isostatic(), read once
     repair = Repair(
@@ -196,8 +220,8 @@ def make_repair(
         neighbours=neighbours,
         dropped=[(vid, u) for u in neighbours],
         added=links,
-        cost=float(c.added_costs.sum()) if total_cost is None else total_cost,
-        length=float(c.added_lengths.sum()) if total_length is None else total_length,
+        cost=cost,
+        length=length,
         deficiency=c.deficiency,
         rigid=dof == 0,
         isostatic=dof == 0 and fw.rank() == fw.n_edges,

@@ -98,18 +98,17 @@ def candidate_costs(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Costs and lengths of candidate slot pairs: by a ``cost(formation, a, b)``
     function of ids when given, else by the strategy."""
-    pos = f.slot_positions
     if cand.size:
-        d = pos[cand[:, 0]] - pos[cand[:, 1]]
+        d = np.subtract.reduce(f.slot_positions[cand], axis=1)  # a - b, both ends in one gather
         # what np.linalg.norm(d, axis=1) computes (the same bits), without its checks
         lengths = np.sqrt(np.add.reduce(d * d, axis=1))
     else:
         lengths = np.zeros(0)
     if cost is None:
         fn = strategy(strategy_name)
+        if fn in _BUILT_IN:  # float64 and finite by construction (finite positions, degrees)
+            return fn(f, cand, lengths), lengths
         costs = np.asarray(fn(f, cand, lengths), dtype=np.float64)
-        if fn in _BUILT_IN:  # finite by construction (finite positions, degrees)
-            return costs, lengths
     else:
         costs = np.array([float(cost(f, a, b)) for a, b in f.links_at(cand.tolist())], dtype=np.float64)
     if costs.shape != lengths.shape:
