@@ -54,7 +54,8 @@ class Framework:
     def rigid_components(self) -> list[_U32]: ...
     def redundant_edges(self) -> _U32: ...
     def candidate_pairs(self, v: int) -> _U32:
-        """Non-adjacent pairs of neighbours of ``v``."""
+        """Non-adjacent pairs of neighbours of ``v``, as (a, b) rows with a < b, in
+        ascending order of (a, b) (the closing greedy's tie order relies on it)."""
     def lose(self, v: int, candidates: _U32, oracle: str = "auto") -> tuple[_U32, int, int, int | None]:
         """Loses ``v`` and closes ranks with the first independent ``candidates``:
         ``(added, deficiency, missing, restored slot or None)``."""

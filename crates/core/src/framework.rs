@@ -289,7 +289,8 @@ impl Framework {
             .collect())
     }
 
-    /// Non-adjacent pairs of neighbours of `v`: the candidate links of closing ranks.
+    /// Non-adjacent pairs of neighbours of `v`: the candidate links of closing ranks, as
+    /// (a, b) with a < b in ascending order (callers rely on it for their tie order).
     pub fn candidate_pairs(&self, v: u32) -> Result<Vec<(u32, u32)>> {
         self.graph.check_vertex(v)?;
         let mut nbrs = self.graph.neighbors(v).to_vec();
