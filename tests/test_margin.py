@@ -80,13 +80,19 @@ def test_inverse_iteration_settles_or_gives_up_when_stalled():
 
 def _flattened(n, dim, seed):
     # A default formation with one vehicle of degree dim moved to the centroid of its
-    # neighbours: a flex at the positions (collinear in 2D, coplanar in 3D).
+    # neighbours: a flex at the positions (collinear in 2D, coplanar in 3D). Then 1e-15
+    # off the line (plane), far inside the tolerance: on the line exactly, rounding may
+    # cancel to a zero pivot, and a pinned LU that refuses is counted by the shifted
+    # path instead (seen in 2D with SciPy 1.17), which these tests do not want.
     pos, links = _arrays(cr.henneberg(n, dim, seed=seed))
     degree = np.bincount(links.ravel(), minlength=n)
     v = int(np.flatnonzero(degree == dim)[-1])
     nb = [b if a == v else a for a, b in links[(links == v).any(axis=1)]]
     pos = pos.copy()
     pos[v] = pos[nb].mean(axis=0)
+    span = pos[nb[1:]] - pos[nb[0]]
+    normal = np.linalg.svd(span)[2][-1] if dim == 3 else np.array([-span[0, 1], span[0, 0]])
+    pos[v] += 1e-15 * normal / np.linalg.norm(normal)
     return pos, links
 
 
