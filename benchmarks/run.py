@@ -61,7 +61,9 @@ How it measures
   - ``stiffen-2d``: ``f.stiffen()`` (default target 1e-4) on a copy; the notes give the
     links added and the relative margin before and after (recomputed).
   - ``io-build`` / ``io-save`` / ``io-load``: ``cr.Formation(positions, links)``,
-    ``f.save(path)`` and ``cr.Formation.load(path)`` (JSON file) separately.
+    ``f.save(path)`` and ``cr.Formation.load(path)`` (JSON file) separately; the
+    rigidity state is built on the first question, so the io-load notes give the first
+    ``is_rigid()`` after a load.
   - The operations and the questions before launch (benchmarks/operation_children.py),
     each on a fresh copy: ``augment-2d`` (uniform points, no links, range with about
     30 vehicles in reach), ``merge-2d`` (two Henneberg formations of n vehicles side by
@@ -633,7 +635,13 @@ def _child_io(box: list, gen: float, spec: dict[str, Any]) -> None:
             med, times, g = _timed(lambda _: cr.Formation.load(path))
             if g.n_vehicles != spec["n"]:
                 raise SystemExit("load lost vehicles")
+            # The rigidity state waits for the first question: say what that costs.
+            t0 = time.perf_counter()
+            g.is_rigid()
+            first = time.perf_counter() - t0
         notes = f"file {os.path.getsize(path) / 1e6:.1f} MB" if os.path.exists(path) else ""
+        if spec["what"] == "io-load":
+            notes += f"; then the first is_rigid() {_fmt_time(first)} (the rigidity state, built on demand)"
         _emit(time=med, times=times, gen=gen, notes=notes, **mem.result())
 
 

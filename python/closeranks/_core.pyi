@@ -30,8 +30,9 @@ class Framework:
         """Adds ``count`` vertices; returns the first new slot."""
     def add_edge(self, u: int, v: int) -> None: ...
     def add_edges(self, edges: _U32, positions: npt.NDArray[np.float64] | None = None) -> None:
-        """Adds the ``(m, 2)`` edges (all or none); ``positions`` ``(n_slots, 2)`` only
-        order the pebble game's work."""
+        """Adds the ``(m, 2)`` edges to the graph (all or none); the pebble game takes
+        them on the first call that reads or changes it, in an order set by
+        ``positions`` ``(n_slots, 2)`` when given."""
     def remove_edge(self, u: int, v: int) -> None: ...
     def remove_vertex(self, v: int) -> list[int]:
         """Removes a vertex and its edges; returns its former neighbours."""

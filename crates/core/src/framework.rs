@@ -1,5 +1,9 @@
 //! A formation's graph together with its rigidity state: the incremental pebble game in
 //! 2D, random generic coordinates over F_p (with a cached exact rank) in every dimension.
+//! Both are brought up to date when a question needs them: a bulk load only records its
+//! edges in the graph, and the pebble game takes them on the first call that reads or
+//! changes it ([`Framework::settle`]), as the rank in higher dimensions is computed on
+//! the first call that asks for it.
 
 use std::collections::HashSet;
 
@@ -10,7 +14,7 @@ use crate::field::extend_random_coords;
 use crate::generic::{redundant_edges, rigidity_rank, trivial_motions};
 use crate::graph::{edge_key, Graph, RemovedVertex};
 use crate::interrupt::Interrupt;
-use crate::memory::{check_slots, reserve};
+use crate::memory::{check_slots, reserve, with_capacity};
 use crate::motions::MotionOracle;
 use crate::order::{hilbert_edge_order, hilbert_vertex_rank};
 use crate::pebble::{Adjacency, PebbleGame};
@@ -42,10 +46,22 @@ pub struct Framework {
     dim: usize,
     graph: Graph,
     pebble: Option<Pebbles>,
+    /// A bulk load's edges, in the graph but not yet in the pebble game.
+    pending: Option<Box<Pending>>,
     coords: Vec<u64>,
     seed: u64,
     rank: Option<usize>,
     kept: Kept,
+}
+
+/// The edges of a 2D bulk load that the pebble game has not taken yet (they are in the
+/// graph), in the order it takes them. Reading a formation then costs no pebble search:
+/// the game was most of a load of 10^6 vehicles.
+#[derive(Clone, Debug)]
+struct Pending {
+    edges: Vec<(u32, u32)>,
+    /// How many of them the game has taken.
+    next: usize,
 }
 
 /// The pinned rigidity system kept between losses ([`Bordered`]) while nothing else
@@ -78,6 +94,7 @@ impl Framework {
             dim,
             graph: Graph::new(),
             pebble: (dim == 2).then(Pebbles::default),
+            pending: None,
             coords: Vec::new(),
             seed,
             rank: Some(0),
@@ -103,6 +120,7 @@ impl Framework {
     pub fn add_vertices(&mut self, count: usize) -> Result<u32> {
         let first = self.graph.n_slots();
         check_slots(first, count)?;
+        self.settle(&Interrupt::never())?;
         self.kept.0 = None;
         let n_coords = count.checked_mul(self.dim).ok_or_else(|| {
             CoreError::TooLarge(format!("{count} vehicles in dimension {}", self.dim))
@@ -121,6 +139,7 @@ impl Framework {
     }
 
     pub fn add_edge(&mut self, u: u32, v: u32) -> Result<()> {
+        self.settle(&Interrupt::never())?;
         self.graph.add_edge(u, v)?;
         self.kept.0 = None;
         match self.pebble.as_mut() {
@@ -148,7 +167,9 @@ impl Framework {
 
     /// Adds all edges or none: every pair is validated against the graph first; a pair
     /// given twice, or an interruption, takes back those added. `points` (2D, `dim` per
-    /// slot), when given, sets the order the pebble game takes them in; see `order`.
+    /// slot), when given, set the order the graph and the pebble game take them in (see
+    /// `order`); in 2D the game takes them on the first call that needs it
+    /// ([`settle`](Self::settle)).
     pub fn add_edges(
         &mut self,
         edges: &[(u32, u32)],
@@ -158,23 +179,36 @@ impl Framework {
         for &(u, v) in edges {
             self.graph.check_new_edge(u, v)?;
         }
+        if edges.is_empty() {
+            return Ok(());
+        }
+        self.settle(stop)?;
         let order = self.insertion_order(edges, points);
-        let rank_before = self.rank;
-        for (done, &i) in order.iter().enumerate() {
+        let mut ordered = with_capacity(edges.len())?;
+        for &i in &order {
             let (u, v) = edges[i];
             // A repeated pair is found by the graph when its second copy comes.
-            let step = stop.check().and_then(|_| self.add_edge(u, v));
+            let step = stop.check().and_then(|_| self.graph.add_edge(u, v));
             if let Err(e) = step {
-                for &j in order[..done].iter().rev() {
-                    let (u, v) = edges[j];
-                    self.undo_add_edge(u, v)?;
+                for &(u, v) in ordered.iter().rev() {
+                    self.graph.undo_add_edge(u, v)?;
                 }
-                self.rank = rank_before;
                 return Err(match e {
                     CoreError::DuplicateEdge(..) => first_repeated(edges).unwrap_or(e),
                     e => e,
                 });
             }
+            ordered.push((u, v));
+        }
+        self.kept.0 = None;
+        match self.pebble {
+            Some(_) => {
+                self.pending = Some(Box::new(Pending {
+                    edges: ordered,
+                    next: 0,
+                }))
+            }
+            None => self.rank = None,
         }
         Ok(())
     }
@@ -196,7 +230,30 @@ impl Framework {
         }
     }
 
+    /// Whether the rigidity state holds every edge of the graph (no bulk load waits for
+    /// the pebble game).
+    pub fn is_settled(&self) -> bool {
+        self.pending.is_none()
+    }
+
+    /// Brings the pebble game up to the graph: it takes the edges of a bulk load in
+    /// their order. Every call that reads or changes the game does this first; an
+    /// interruption keeps the edges taken, and the next call goes on from there.
+    pub fn settle(&mut self, stop: &Interrupt) -> Result<()> {
+        let (Some(pending), Some(pg)) = (self.pending.as_deref_mut(), self.pebble.as_mut()) else {
+            return Ok(());
+        };
+        while let Some(&(u, v)) = pending.edges.get(pending.next) {
+            stop.check()?;
+            pg.add_edge(&self.graph, u, v)?;
+            pending.next += 1;
+        }
+        self.pending = None;
+        Ok(())
+    }
+
     pub fn remove_edge(&mut self, u: u32, v: u32) -> Result<()> {
+        self.settle(&Interrupt::never())?;
         self.graph.remove_edge(u, v)?;
         self.kept.0 = None;
         match self.pebble.as_mut() {
@@ -208,6 +265,7 @@ impl Framework {
 
     /// Removes a vertex and its links (no repair); returns its former neighbours.
     pub fn remove_vertex(&mut self, v: u32) -> Result<Vec<u32>> {
+        self.settle(&Interrupt::never())?;
         let nbrs = self.graph.remove_vertex(v)?;
         self.kept.0 = None;
         match self.pebble.as_mut() {
@@ -219,6 +277,7 @@ impl Framework {
 
     /// Generic rank of the rigidity matrix.
     pub fn rank(&mut self, stop: &Interrupt) -> Result<usize> {
+        self.settle(stop)?;
         if let Some(pg) = self.pebble.as_ref() {
             return Ok(pg.rank());
         }
@@ -253,6 +312,7 @@ impl Framework {
     /// Would the non-link (u, v) raise the rank?
     pub fn is_independent(&mut self, u: u32, v: u32, stop: &Interrupt) -> Result<bool> {
         self.graph.check_new_edge(u, v)?;
+        self.settle(stop)?;
         if let Some(pg) = self.pebble.as_mut() {
             return pg.is_independent(&self.graph, u, v);
         }
@@ -263,6 +323,7 @@ impl Framework {
     }
 
     pub fn rigid_components(&mut self, stop: &Interrupt) -> Result<Vec<Vec<u32>>> {
+        self.settle(stop)?;
         match self.pebble.as_mut() {
             Some(pg) => pg.rigid_components(&self.graph, stop),
             None => Err(CoreError::Invalid(
@@ -273,6 +334,7 @@ impl Framework {
 
     /// Links lying in some rigidity circuit.
     pub fn redundant_edges(&mut self, stop: &Interrupt) -> Result<Vec<(u32, u32)>> {
+        self.settle(stop)?;
         if let Some(pg) = self.pebble.as_mut() {
             return pg.redundant_edges(stop);
         }
@@ -901,6 +963,71 @@ mod tests {
         );
         assert_eq!(fw.graph().n_edges(), 0);
         assert_eq!(fw.rank(&never()).unwrap(), 0);
+    }
+
+    /// A 2D bulk load leaves the pebble game to the first call that needs it; however
+    /// that call comes (a query, an interrupted query resumed, a change to the graph),
+    /// the state is that of the game taking the load at once, in the same order.
+    #[test]
+    fn a_bulk_load_is_pebbled_on_the_first_call_that_needs_it() {
+        let built = random_henneberg(400, 2, 0.3, true, 9, &Interrupt::never()).unwrap();
+        let mut extra = built.edges.clone();
+        extra.extend([(0, 399), (5, 200), (17, 333), (100, 101)]);
+        extra.retain({
+            let mut seen = HashSet::new();
+            move |&(u, v)| seen.insert(edge_key(u, v))
+        });
+        for (edges, points) in [
+            (&built.edges, Some(&built.points[..])),
+            (&extra, Some(&built.points[..])),
+            (&extra, None),
+        ] {
+            let load = || {
+                let mut fw = Framework::new(2, 3).unwrap();
+                fw.add_vertices(400).unwrap();
+                fw.add_edges(edges, points, &never()).unwrap();
+                fw
+            };
+            let mut at_once = load();
+            at_once.settle(&never()).unwrap();
+            let expected = snapshot(&mut at_once);
+            let fw = load();
+            assert!(!fw.is_settled());
+            assert_eq!(fw.graph().n_edges(), edges.len());
+            // Interrupted again and again: each call takes some edges, none is lost.
+            let mut resumed = fw.clone();
+            let asked = Cell::new(0u32);
+            let poll = || {
+                asked.set(asked.get() + 1);
+                asked.get().is_multiple_of(3)
+            };
+            let mut interruptions = 0;
+            while resumed.rank(&Interrupt::every(1, &poll)) == Err(CoreError::Interrupted) {
+                interruptions += 1;
+            }
+            assert!(interruptions > 10, "{interruptions}");
+            assert!(resumed.is_settled());
+            assert_eq!(snapshot(&mut resumed), expected);
+            // A change first: the load is taken before it, then the change.
+            let mut changed = fw.clone();
+            changed.add_vertices(1).unwrap();
+            changed.add_edge(400, 7).unwrap();
+            changed.remove_edge(edges[10].0, edges[10].1).unwrap();
+            let mut reference = at_once.clone();
+            reference.add_vertices(1).unwrap();
+            reference.add_edge(400, 7).unwrap();
+            reference.remove_edge(edges[10].0, edges[10].1).unwrap();
+            assert_eq!(snapshot(&mut changed), snapshot(&mut reference));
+            // A loss judged on the pending load equals the one on the settled copy.
+            let mut lost = fw.clone();
+            let cand = lost.candidate_pairs(50).unwrap();
+            let mut reference = at_once.clone();
+            assert_eq!(
+                lost.lose(50, &cand, Oracle::Auto, &never()),
+                reference.lose(50, &cand, Oracle::Auto, &never())
+            );
+            assert_eq!(snapshot(&mut lost), snapshot(&mut reference));
+        }
     }
 
     #[test]

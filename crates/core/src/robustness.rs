@@ -104,7 +104,8 @@ pub fn vehicle_loss_map(
         )));
     }
     let pebble = fw.dim() == 2 && oracle == Oracle::Auto && work.rank(stop)? == g.n_edges();
-    let safe = safe_vehicles(fw, stop)?;
+    // `work`'s rigidity state is up to date: its copies need not bring theirs.
+    let safe = safe_vehicles(&work, stop)?;
     let (live, all) = (g.vertices(), g.edges());
     let mut slots = Slots::new(g.n_slots());
     let mut out = vec![LossRecord::default(); vehicles.len()];

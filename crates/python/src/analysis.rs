@@ -286,7 +286,7 @@ fn vehicle_loss_map<'py>(
     let v: Vec<u32> = vehicles.as_array().to_vec();
     let lists = split_lists(&candidates, &offsets, v.len())?;
     let pts: Option<Vec<f64>> = positions.map(|p| p.as_array().iter().copied().collect());
-    let inner = fw.lock(py)?.clone();
+    let inner = fw.settled(py)?.clone();
     let recs = detached(py, |stop| {
         robustness::vehicle_loss_map(&inner, &v, &lists, oracle, pts.as_deref(), stop)
     })?;
@@ -304,7 +304,7 @@ fn link_loss_map<'py>(
 ) -> PyResult<MapResult<'py>> {
     let l = pairs(&links)?;
     let lists = split_lists(&candidates, &offsets, l.len())?;
-    let inner = fw.lock(py)?.clone();
+    let inner = fw.settled(py)?.clone();
     let recs = detached(py, |stop| {
         robustness::link_loss_map(&inner, &l, &lists, stop)
     })?;

@@ -251,6 +251,16 @@ impl Framework {
         }
     }
 
+    /// The core framework with its rigidity state up to date: a bulk load's pending
+    /// pebble game runs first, without the GIL and interruptible
+    /// ([`CoreFramework::settle`]), for the calls that change the game or copy it.
+    pub(crate) fn settled(&self, py: Python<'_>) -> PyResult<MutexGuard<'_, CoreFramework>> {
+        if !self.lock(py)?.is_settled() {
+            self.detached_with(py, |fw, stop| fw.settle(stop))?;
+        }
+        self.lock(py)
+    }
+
     /// Runs `work` on the core framework without the GIL, polling for signals (see
     /// [`detached`]), with the lock held by this thread.
     fn detached_with<T: Send>(
@@ -284,7 +294,7 @@ impl Framework {
         Ok(Self::wrap(CoreFramework::new(dim, seed).map_err(to_py)?))
     }
     fn copy(&self, py: Python<'_>) -> PyResult<Self> {
-        Ok(Self::wrap(self.lock(py)?.clone()))
+        Ok(Self::wrap(self.settled(py)?.clone()))
     }
     #[getter]
     fn n_vertices(&self, py: Python<'_>) -> PyResult<usize> {
@@ -299,10 +309,10 @@ impl Framework {
         Ok(self.lock(py)?.graph().n_slots())
     }
     fn add_vertices(&self, py: Python<'_>, count: usize) -> PyResult<u32> {
-        self.lock(py)?.add_vertices(count).map_err(to_py)
+        self.settled(py)?.add_vertices(count).map_err(to_py)
     }
     fn add_edge(&self, py: Python<'_>, u: u32, v: u32) -> PyResult<()> {
-        self.lock(py)?.add_edge(u, v).map_err(to_py)
+        self.settled(py)?.add_edge(u, v).map_err(to_py)
     }
     /// All or nothing. `positions` (n_slots, 2), optional, only orders the pebble
     /// game's work.
@@ -325,10 +335,10 @@ impl Framework {
         self.detached_with(py, |fw, stop| fw.add_edges(&e, pts.as_deref(), stop))
     }
     fn remove_edge(&self, py: Python<'_>, u: u32, v: u32) -> PyResult<()> {
-        self.lock(py)?.remove_edge(u, v).map_err(to_py)
+        self.settled(py)?.remove_edge(u, v).map_err(to_py)
     }
     fn remove_vertex(&self, py: Python<'_>, v: u32) -> PyResult<Vec<u32>> {
-        self.lock(py)?.remove_vertex(v).map_err(to_py)
+        self.settled(py)?.remove_vertex(v).map_err(to_py)
     }
     fn has_edge(&self, py: Python<'_>, u: u32, v: u32) -> PyResult<bool> {
         Ok(self.lock(py)?.graph().has_edge(u, v))

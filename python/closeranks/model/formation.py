@@ -40,7 +40,9 @@ class Formation(FormationOperations):
 
     Mutable like a :class:`networkx.Graph`. It keeps its rigidity state and updates it
     when links or vehicles change: in 2D an incremental (2,3) pebble game, in 3D exact
-    rank over a prime field at random generic coordinates (cached until a change).
+    rank over a prime field at random generic coordinates (cached until a change). The
+    state is built on the first question that needs it, so building a formation from
+    arrays or a file costs only the graph.
 
     Parameters
     ----------
@@ -250,10 +252,11 @@ class Formation(FormationOperations):
         longer than ``max_size`` bytes (default 1 GiB; an input that never ends, such
         as a link to /dev/zero, is refused once that much has been read).
 
-        The whole file is validated first; then the formation is built with its
-        rigidity state at once, as ``Formation(positions, links)`` builds it (in 2D the
-        pebble game over every link: most of a load of a big formation, about 6 of 8 s
-        CPU at 10^6 vehicles). A link given twice is refused here, like any bad file.
+        The whole file is validated first; then the formation is built as
+        ``Formation(positions, links)`` builds it, its rigidity state left to the first
+        question that needs it (in 2D the pebble game over every link, about 4-5 s of
+        the first :meth:`is_rigid` at 10^6 vehicles). A link given twice is refused
+        here, like any bad file.
 
         Raises
         ------
