@@ -16,7 +16,7 @@ use crate::graph::{edge_key, Graph, RemovedVertex};
 use crate::interrupt::Interrupt;
 use crate::memory::{check_slots, reserve, with_capacity};
 use crate::motions::MotionOracle;
-use crate::order::{hilbert_edge_order, hilbert_vertex_rank};
+use crate::order::{edge_order_by_rank, hilbert_vertex_rank};
 use crate::pebble::{Adjacency, PebbleGame};
 
 /// Which independence test closing ranks uses.
@@ -220,10 +220,12 @@ impl Framework {
         let fresh = self.graph.n_edges() == 0 && self.graph.n_vertices() == self.graph.n_slots();
         match (self.pebble.as_mut(), points) {
             (Some(pg), Some(p)) if p.len() == self.dim * self.graph.n_slots() => {
+                let rank = hilbert_vertex_rank(p);
+                let order = edge_order_by_rank(&rank, edges);
                 if fresh {
-                    pg.renumber(hilbert_vertex_rank(p));
+                    pg.renumber(rank);
                 }
-                hilbert_edge_order(p, edges)
+                order
             }
             (Some(_), _) => shuffled_order(edges.len(), self.seed),
             (None, _) => (0..edges.len()).collect(),

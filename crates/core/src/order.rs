@@ -75,7 +75,12 @@ fn curve_keys(points: &[f64]) -> Vec<(u64, u32)> {
 /// Edge indices as a sweep along a Hilbert curve through the 2D `points`: each link
 /// comes when its later end does.
 pub fn hilbert_edge_order(points: &[f64], edges: &[(u32, u32)]) -> Vec<usize> {
-    let rank = hilbert_vertex_rank(points);
+    edge_order_by_rank(&hilbert_vertex_rank(points), edges)
+}
+
+/// Edge indices as a sweep through the vertices in the order of `rank` (a rank per
+/// vertex): each link comes when its later end does.
+pub fn edge_order_by_rank(rank: &[u32], edges: &[(u32, u32)]) -> Vec<usize> {
     let mut keyed: Vec<(u64, u32)> = edges
         .iter()
         .enumerate()
