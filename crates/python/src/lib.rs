@@ -17,6 +17,8 @@ mod analysis;
 
 mod text;
 
+mod scan;
+
 mod numeric;
 
 use closeranks_core::framework::{Framework as CoreFramework, Oracle};
@@ -546,6 +548,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     operations::register(m)?;
     analysis::register(m)?;
     text::register(m)?;
+    scan::register(m)?;
     numeric::register(m)?;
     Ok(())
 }

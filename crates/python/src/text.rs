@@ -125,7 +125,7 @@ fn rows_of<T>(
 }
 
 /// An (n, width) array of `values` (row-major).
-fn table<'py, T: numpy::Element + Copy>(
+pub(crate) fn table<'py, T: numpy::Element + Copy>(
     py: Python<'py>,
     values: &[T],
     width: usize,
