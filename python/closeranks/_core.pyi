@@ -144,9 +144,7 @@ def vehicle_table(vehicles: Any, dim: int) -> tuple[list[Any], npt.NDArray[np.fl
 
 def scan_formation(
     data: bytes,
-) -> (
-    tuple[bytes, npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64], bool] | None
-):
+) -> tuple[bytes, npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64], bool] | None:
     """The bytes of a formation file as (the text with the values of ``"vehicles"`` and
     ``"links"`` each replaced by ``[]``, the int64 ids, the (n, k) float64 positions, the
     (m, 2) int64 link ends, whether the ids are 0..n-1) when it has the plain common

@@ -27,6 +27,13 @@ standard decoder stays the judge of what orjson refuses or reads differently (in
 beyond 64 bits, which orjson reads as floats; nesting between the two libraries'
 limits), so every file is accepted or refused exactly as by the standard library,
 with the same messages.
+
+Before both, a file of the common shape (plain integer ids and numbers, nothing
+unusual) is read in a first tier: the core scans its ``"vehicles"`` and ``"links"``
+straight from the bytes into arrays (:func:`closeranks._core.scan_formation`, without
+a Python object per vehicle or link) and orjson decodes only the rest. Anything that
+tier does not take as it is (a string id, an escaped key, a check that fails) goes to
+the tiers above, unchanged, so it alone never decides a refusal or its message.
 """
 
 from __future__ import annotations
@@ -220,14 +227,7 @@ def parse(doc: Any, source: str = "formation") -> ParsedFormation:
     FormationFileError
         Naming the problem and where it is.
     """
-    if not isinstance(doc, dict):
-        raise FormationFileError(f"{source}: expected a JSON object at the top level, got {type(doc).__name__}")
-    fmt = doc.get("format")
-    if fmt != FORMAT:
-        raise FormationFileError(f'{source}: "format" must be {FORMAT!r}, got {fmt!r}')
-    dim = doc.get("dim")
-    if isinstance(dim, bool) or not isinstance(dim, int) or dim not in (2, 3):
-        raise FormationFileError(f'{source}: "dim" must be 2 or 3, got {dim!r}')
+    dim = _header(doc, source)
     vehicles = doc.get("vehicles")
     if not isinstance(vehicles, list):
         raise FormationFileError(f'{source}: "vehicles" must be a list of {{"id", "position"}} objects')
@@ -252,6 +252,28 @@ def parse(doc: Any, source: str = "formation") -> ParsedFormation:
         idx = links_to_index(links, index, where=f"{source}: links", duplicates=False)
     else:  # no id -> row dict to build (a tenth of a load at 10^6)
         check_pairs(idx, ids, f"{source}: links", duplicates=False)
+    return _document(doc, source, dim, ids, positions, idx)
+
+
+def _header(doc: Any, source: str) -> int:
+    """The checks of a document before its vehicles (a JSON object, the format, the
+    dim); the dim."""
+    if not isinstance(doc, dict):
+        raise FormationFileError(f"{source}: expected a JSON object at the top level, got {type(doc).__name__}")
+    fmt = doc.get("format")
+    if fmt != FORMAT:
+        raise FormationFileError(f'{source}: "format" must be {FORMAT!r}, got {fmt!r}')
+    dim = doc.get("dim")
+    if isinstance(dim, bool) or not isinstance(dim, int) or dim not in (2, 3):
+        raise FormationFileError(f'{source}: "dim" must be 2 or 3, got {dim!r}')
+    return dim
+
+
+def _document(
+    doc: dict[str, Any], source: str, dim: int, ids: list[Hashable], positions: np.ndarray, idx: np.ndarray
+) -> ParsedFormation:
+    """The checked vehicles and links with the document's other members, checked (the
+    last checks of :func:`parse`, shared with the scanned tier of :func:`read`)."""
     name = doc.get("name")
     if name is not None and not isinstance(name, str):
         raise FormationFileError(f'{source}: "name" must be a string')
@@ -375,10 +397,12 @@ def _is_range(ids: list[Any]) -> bool:
 def _range_links(links: list[Any], n: int) -> np.ndarray | None:
     """Links as row indices when every end is an int id in 0..n-1 (ids 0..n-1), in C
     loops; None when anything is off, so the element-wise path can name the entry."""
-    arr = _table(links, 2, integers=True)
-    if arr is None or ((arr < 0) | (arr >= n)).any():
-        return None
-    return arr
+    return _in_range(_table(links, 2, integers=True), n)
+
+
+def _in_range(ends: np.ndarray | None, n: int) -> np.ndarray | None:
+    """The (m, 2) int ids ``ends`` as row indices when all are in 0..n-1 (ids 0..n-1)."""
+    return None if ends is None or ((ends < 0) | (ends >= n)).any() else ends
 
 
 def _int_ids(ids: list[Any]) -> np.ndarray | None:
@@ -390,8 +414,13 @@ def _int_ids(ids: list[Any]) -> np.ndarray | None:
         arr: np.ndarray = np.fromiter(ids, dtype=np.int64, count=len(ids))
     except OverflowError:
         return None
-    ordered = np.sort(arr)
-    return None if (ordered[1:] == ordered[:-1]).any() else arr
+    return _distinct(arr)
+
+
+def _distinct(ids: np.ndarray) -> np.ndarray | None:
+    """``ids`` (int64) when no two are equal, else None."""
+    ordered = np.sort(ids)
+    return None if (ordered[1:] == ordered[:-1]).any() else ids
 
 
 def _int_links(links: list[Any], ids: np.ndarray) -> np.ndarray | None:
@@ -399,9 +428,16 @@ def _int_links(links: list[Any], ids: np.ndarray) -> np.ndarray | None:
     binary search over the sorted ids instead of a dict lookup per end (four times
     faster at 10^6 vehicles); None when anything is off, so the element-wise path can
     name the entry."""
-    ends = _table(links, 2, integers=True)
-    if ends is None or ids.size == 0:
-        return None if ends is None or ends.size else ends
+    return _rows_of(_table(links, 2, integers=True), ids)
+
+
+def _rows_of(ends: np.ndarray | None, ids: np.ndarray | None) -> np.ndarray | None:
+    """The (m, 2) int ids ``ends`` as rows of the distinct int64 ``ids``, by a binary
+    search; None when an end is not one of them (or either is None)."""
+    if ends is None or ids is None:
+        return None
+    if ids.size == 0:
+        return None if ends.size else ends
     order = np.argsort(ids)
     ordered = ids[order]
     at = np.minimum(np.searchsorted(ordered, ends), ids.size - 1)
@@ -446,7 +482,9 @@ def read(path: str | os.PathLike[str], *, max_size: int = MAX_FILE_SIZE) -> Pars
             "(raise it with max_size=, on the command line --max-input-size)"
         )
     with bulk():
-        fast = _parse_fast(data, str(p))
+        fast = _parse_scanned(data, str(p))
+        if fast is None:
+            fast = _parse_fast(data, str(p))
         return fast if fast is not None else parse(_decode_standard(data, p), source=str(p))
 
 
@@ -454,6 +492,35 @@ def read(path: str | os.PathLike[str], *, max_size: int = MAX_FILE_SIZE) -> Pars
 _STANDARD_DEPTH = 900
 #: Floats this large may be integers that orjson read as floats (beyond 64 bits).
 _INT64_LIMIT = 2.0**63
+
+
+def _parse_scanned(data: bytes, source: str) -> ParsedFormation | None:
+    """The document as :func:`parse` makes it, its vehicles and links scanned from the
+    bytes by the core and only the rest decoded by orjson (a fifth of the time at 10^6
+    vehicles); None where the other tiers must decide: the text is not of the plain
+    common shape, or a check fails (they name the problem)."""
+    scanned = _core.scan_formation(data)
+    if scanned is None:
+        return None
+    rest, ids, positions, ends, range_ids = scanned
+    try:
+        doc = orjson.loads(rest)
+        dim = _header(doc, source)
+    except (orjson.JSONDecodeError, FormationFileError):
+        return None
+    positions = positions if ids.size else positions.reshape(0, dim)
+    if positions.shape[1] != dim or not _within_bounds(positions):
+        return None
+    idx = _in_range(ends, ids.size) if range_ids else _rows_of(ends, _distinct(ids))
+    if idx is None:
+        return None
+    id_list: list[Hashable] = ids.tolist()
+    try:
+        check_pairs(idx, id_list, f"{source}: links", duplicates=False)
+        parsed = _document(doc, source, dim, id_list, positions, idx)
+    except FormationFileError:
+        return None
+    return None if _read_differently([parsed.meta, parsed.history, parsed.extra]) else parsed
 
 
 def _parse_fast(data: bytes, source: str) -> ParsedFormation | None:
