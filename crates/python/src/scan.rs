@@ -46,6 +46,23 @@ fn push<T>(v: &mut Vec<T>, x: T) -> Option<()> {
     Some(())
 }
 
+/// The value of an integer literal (`-?[0-9]+`, checked by [`Cursor::number`]) when
+/// it fits in 64 bits; `-0` is 0. Faster than `str::parse`, which needs a `&str`.
+fn int64(text: &[u8]) -> Option<i64> {
+    let (negative, digits) = match text {
+        [b'-', digits @ ..] => (true, digits),
+        digits => (false, digits),
+    };
+    digits.iter().try_fold(0i64, |v, &d| {
+        let (v, d) = (v.checked_mul(10)?, i64::from(char::from(d).to_digit(10)?));
+        if negative {
+            v.checked_sub(d)
+        } else {
+            v.checked_add(d)
+        }
+    })
+}
+
 /// A position in the bytes of a JSON text.
 struct Cursor<'a> {
     s: &'a [u8],
@@ -81,7 +98,7 @@ impl<'a> Cursor<'a> {
 
     /// A JSON number, `-?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?`, after
     /// whitespace: its text and whether it is an integer literal (a Python int).
-    fn number(&mut self) -> Option<(&'a str, bool)> {
+    fn number(&mut self) -> Option<(&'a [u8], bool)> {
         self.ws();
         let start = self.i;
         if self.peek() == Some(b'-') {
@@ -106,27 +123,27 @@ impl<'a> Cursor<'a> {
             }
             (self.digits() > 0).then_some(())?;
         }
-        let text = std::str::from_utf8(&self.s[start..self.i]).ok()?;
-        Some((text, integer))
+        Some((&self.s[start..self.i], integer))
     }
 
     /// An integer literal within 64 bits (an id or a link end).
     fn integer(&mut self) -> Option<i64> {
         match self.number()? {
-            (text, true) => text.parse().ok(),
+            (text, true) => int64(text),
             _ => None,
         }
     }
 
     /// A finite coordinate as Python reads it: a float literal by `float()`, an integer
-    /// literal as `float(int(text))` (so `-0` is +0.0), both correctly rounded.
+    /// literal as `float(int(text))` (so `-0` is +0.0), both correctly rounded (as is
+    /// Rust's `i64 as f64`).
     fn coordinate(&mut self) -> Option<f64> {
         let (text, integer) = self.number()?;
-        let x: f64 = text.parse().ok()?;
-        if !x.is_finite() {
-            return None;
-        }
-        Some(if integer && x == 0.0 { 0.0 } else { x })
+        let x = match integer.then(|| int64(text)).flatten() {
+            Some(v) => v as f64,
+            None => std::str::from_utf8(text).ok()?.parse().ok()?,
+        };
+        x.is_finite().then_some(x)
     }
 
     /// A JSON string after whitespace (escapes checked, no control characters): the
