@@ -55,9 +55,29 @@ fn reads_numbers_as_python_does() {
         positions("12345678901234567890123"),
         Some(bits(1.2345678901234568e22))
     );
+    assert_eq!(
+        positions("-9223372036854775807"),
+        Some(bits(-9.223372036854776e18))
+    );
+    assert_eq!(positions("1e-99999999999999999999"), Some(bits(0.0)));
+    let long = format!("0.{}1e2005", "0".repeat(2000));
+    assert_eq!(positions(&long), Some(bits(1e4)));
     for bad in [
-        "1e400", "-1e400", "NaN", "Infinity", "01", "1.", ".5", "+1", "1e", "1e+", "-", "0x1",
-        "true", "\"1\"",
+        "1e400",
+        "-1e400",
+        "NaN",
+        "Infinity",
+        "01",
+        "1.",
+        ".5",
+        "+1",
+        "1e",
+        "1e+",
+        "-",
+        "0x1",
+        "true",
+        "\"1\"",
+        "1e99999999999999999999",
     ] {
         assert_eq!(positions(bad), None, "{bad}");
     }
