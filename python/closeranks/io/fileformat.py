@@ -496,7 +496,7 @@ _INT64_LIMIT = 2.0**63
 
 def _parse_scanned(data: bytes, source: str) -> ParsedFormation | None:
     """The document as :func:`parse` makes it, its vehicles and links scanned from the
-    bytes by the core and only the rest decoded by orjson (a fifth of the time at 10^6
+    bytes by the core and only the rest decoded by orjson (under a third of the time at 10^6
     vehicles); None where the other tiers must decide: the text is not of the plain
     common shape, or a check fails (they name the problem)."""
     scanned = _core.scan_formation(data)
