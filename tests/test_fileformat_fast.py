@@ -102,11 +102,13 @@ def test_fast_and_standard_decoding_agree(name: str, tmp_path: Path, monkeypatch
     path = tmp_path / "f.json"
     path.write_text(TEXTS[name], encoding="utf-8", errors="surrogatepass")
     fast = _outcome(path)
+    monkeypatch.setattr(fileformat._core, "scan_formation", lambda data: None)  # orjson's tier
+    assert _outcome(path) == fast
 
     def refuse(data: bytes) -> None:
         raise orjson.JSONDecodeError("forced", "", 0)
 
-    monkeypatch.setattr(fileformat.orjson, "loads", refuse)
+    monkeypatch.setattr(fileformat.orjson, "loads", refuse)  # the standard library alone
     assert _outcome(path) == fast
     assert gc.isenabled()
 
@@ -282,7 +284,7 @@ def _scanned_agrees(data: bytes, source: str = "f.json") -> bool:
 
 
 @pytest.mark.parametrize("name", list(TEXTS) + list(EDGES))
-def test_scanned_tier_agrees_with_the_standard_path(name: str, tmp_path: Path) -> None:
+def test_scanned_tier_agrees_with_the_standard_path(name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     text, taken = EDGES[name] if name in EDGES else (TEXTS[name], None)
     data = text.encode("utf-8", errors="surrogatepass")
     scanned = _scanned_agrees(data, str(tmp_path / "f.json"))
@@ -290,6 +292,8 @@ def test_scanned_tier_agrees_with_the_standard_path(name: str, tmp_path: Path) -
         assert scanned == taken
     path = tmp_path / "f.json"
     path.write_bytes(data)
+    assert _outcome(path) == _standard(data, str(path))
+    monkeypatch.setattr(fileformat._core, "scan_formation", lambda data: None)  # orjson's tier
     assert _outcome(path) == _standard(data, str(path))
     assert gc.isenabled()
 

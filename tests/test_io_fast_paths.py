@@ -265,6 +265,7 @@ def test_corrupted_files_are_refused_as_by_the_element_walk(name: str, tmp_path:
     else:
         assert fast[0] == "refused" and fast[1].startswith(f"{path}: {message}")
     with pytest.MonkeyPatch.context() as mp:  # the passes of the core replaced by plain Python
+        mp.setattr(_core, "scan_formation", lambda data: None)  # the tier before the decoded lists
         mp.setattr(_core, "vehicle_table", lambda vehicles, dim: None)
         mp.setattr(_core, "float_rows", lambda rows, width: _python_rows(rows, width, {float, int}, np.float64))
         mp.setattr(_core, "int_rows", lambda rows, width: _python_rows(rows, width, {int}, np.int64))
