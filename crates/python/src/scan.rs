@@ -9,9 +9,10 @@
 //! for anything else (an escaped key, a repeated key, a string or fractional id, an
 //! extra member, a number beyond 64 bits or not finite, invalid JSON): the Python
 //! layer then reads the file as before, so every refusal and every unusual acceptance
-//! stays what the other tiers make of it. Numbers are read as Python reads them:
-//! `str::parse::<f64>` is correctly rounded like `float()`, and an integer literal
-//! (a Python int first) gives +0.0 for `-0`. No input can make it panic.
+//! stays what the other tiers make of it. Numbers are read as Python reads them, all
+//! correctly rounded: a float literal by `str::parse::<f64>` as by `float()`, an
+//! integer literal (a Python int first, then `float(int)`) through `i64` where it fits,
+//! so `-0` gives +0.0 and `-0.0` stays -0.0. No input can make it panic.
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -23,9 +24,9 @@ use super::{array1, text::table};
 /// deeper documents go to the other tiers (which refuse more than 100 levels anyway).
 const MAX_DEPTH: usize = 128;
 
-/// What a scan found: the rest of the document, the ids, the positions (row-major,
-/// `width` per vehicle), the link ends (two per link), and where the two members'
-/// values were in the text.
+/// What a scan found: the ids, the positions (row-major, `width` per vehicle), the
+/// link ends (two per link), and where the two members' values are in the text (to
+/// cut them out of the rest).
 #[derive(Debug, Default, PartialEq)]
 struct Scan {
     ids: Vec<i64>,
@@ -312,8 +313,9 @@ fn scan(s: &[u8]) -> Option<Scan> {
 fn rest(s: &[u8], scan: &Scan) -> Option<Vec<u8>> {
     let mut spans = [scan.vehicles, scan.links];
     spans.sort_unstable();
+    let cut: usize = spans.iter().flatten().map(|(start, end)| end - start).sum();
     let mut out = Vec::new();
-    out.try_reserve(s.len().min(1 << 20)).ok()?;
+    out.try_reserve_exact(s.len() - cut + 4).ok()?;
     let mut at = 0;
     for (start, end) in spans.into_iter().flatten() {
         out.extend_from_slice(&s[at..start]);
