@@ -450,6 +450,7 @@ def _timed(fn, setup=None) -> tuple[float, list[float], Any]:
     times: list[float] = []
     result = None
     while True:
+        result = None  # the previous result is freed before the clock starts, not in it
         state = setup() if setup else None
         t0 = time.perf_counter()
         result = fn(state)

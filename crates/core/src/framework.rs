@@ -183,14 +183,25 @@ impl Framework {
             return Ok(());
         }
         self.settle(stop)?;
-        let order = self.insertion_order(edges, points);
+        let (order, along_curve) = self.insertion_order(edges, points);
         let mut ordered = with_capacity(edges.len())?;
-        for &i in &order {
-            let (u, v) = edges[i];
-            // A repeated pair is found by the graph when its second copy comes.
-            let step = stop.check().and_then(|_| self.graph.add_edge(u, v));
+        ordered.extend(order.into_iter().map(|i| edges[i]));
+        // Along the curve a repeated pair comes right after its copy, so into an empty
+        // graph the pairs are known new without searching the adjacency lists (a quarter
+        // of a bulk load at 10^6 vertices).
+        let known_new = along_curve && self.graph.n_edges() == 0 && !repeats_a_neighbour(&ordered);
+        for (done, &(u, v)) in ordered.iter().enumerate() {
+            // Otherwise a repeated pair is found by the graph when its second copy comes.
+            let step = stop.check().and_then(|_| {
+                if known_new {
+                    self.graph.push_new_edge(u, v);
+                    Ok(())
+                } else {
+                    self.graph.add_edge(u, v)
+                }
+            });
             if let Err(e) = step {
-                for &(u, v) in ordered.iter().rev() {
+                for &(u, v) in ordered[..done].iter().rev() {
                     self.graph.undo_add_edge(u, v)?;
                 }
                 return Err(match e {
@@ -198,7 +209,6 @@ impl Framework {
                     e => e,
                 });
             }
-            ordered.push((u, v));
         }
         self.kept.0 = None;
         match self.pebble {
@@ -213,10 +223,14 @@ impl Framework {
         Ok(())
     }
 
-    /// The order a bulk load feeds edges in: along a Hilbert curve through the points
-    /// (renumbering a fresh pebble game along it too), shuffled without points, as given
-    /// in higher dimensions.
-    fn insertion_order(&mut self, edges: &[(u32, u32)], points: Option<&[f64]>) -> Vec<usize> {
+    /// The order a bulk load feeds edges in, and whether it is along the curve: along a
+    /// Hilbert curve through the points (renumbering a fresh pebble game along it too),
+    /// shuffled without points, as given in higher dimensions.
+    fn insertion_order(
+        &mut self,
+        edges: &[(u32, u32)],
+        points: Option<&[f64]>,
+    ) -> (Vec<usize>, bool) {
         let fresh = self.graph.n_edges() == 0 && self.graph.n_vertices() == self.graph.n_slots();
         match (self.pebble.as_mut(), points) {
             (Some(pg), Some(p)) if p.len() == self.dim * self.graph.n_slots() => {
@@ -225,10 +239,10 @@ impl Framework {
                 if fresh {
                     pg.renumber(rank);
                 }
-                order
+                (order, true)
             }
-            (Some(_), _) => shuffled_order(edges.len(), self.seed),
-            (None, _) => (0..edges.len()).collect(),
+            (Some(_), _) => (shuffled_order(edges.len(), self.seed), false),
+            (None, _) => ((0..edges.len()).collect(), false),
         }
     }
 
@@ -755,6 +769,13 @@ fn first_repeated(edges: &[(u32, u32)]) -> Option<CoreError> {
         .iter()
         .find(|&&(u, v)| !seen.insert(edge_key(u, v)))
         .map(|&(u, v)| CoreError::DuplicateEdge(u, v))
+}
+
+/// Whether some pair equals the one before it (either way round).
+fn repeats_a_neighbour(edges: &[(u32, u32)]) -> bool {
+    edges
+        .windows(2)
+        .any(|w| edge_key(w[0].0, w[0].1) == edge_key(w[1].0, w[1].1))
 }
 
 /// A deterministic random permutation of the edge indices.

@@ -124,6 +124,15 @@ impl Graph {
         Ok(())
     }
 
+    /// `add_edge` for a pair the caller has checked (`check_new_edge`, and not repeated
+    /// among the pairs it adds since): no search of the adjacency lists.
+    pub(crate) fn push_new_edge(&mut self, u: u32, v: u32) {
+        debug_assert!(self.check_new_edge(u, v).is_ok());
+        self.adj[u as usize].push(v);
+        self.adj[v as usize].push(u);
+        self.n_edges += 1;
+    }
+
     /// Undoes the latest `add_edge(u, v)` still in effect (when nothing touched `u` or
     /// `v` since, the adjacency is exactly as before it).
     pub fn undo_add_edge(&mut self, u: u32, v: u32) -> Result<()> {
