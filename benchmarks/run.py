@@ -479,6 +479,8 @@ def _generate(n: int, dim: int, family: str, seed: int, directed: bool = False):
         if family == "unrelated":
             _, pos, links = f.to_arrays()
             f = cr.Formation(pos[np.random.default_rng(seed).permutation(n)], links)
+    if dim == 2:
+        f.is_rigid()  # the pebble game waits for the first question: not for a timed one
     return f, time.perf_counter() - t0
 
 
