@@ -1046,7 +1046,9 @@ fn panel_update_in(dim: usize, row: &SparseRow, v: u32, sc: &mut Scratch, out: &
         }
         a += in_t as usize;
         b += in_u as usize;
-        debug_assert!(u != v || !nonzero);
+        // v's block is not computed (the panel has none): the pivots span v's columns,
+        // so it is zero after them, and it is dropped with the other zero blocks.
+        debug_assert!(u != v || !in_u, "the pivot panel holds no block of v");
         if u != v && nonzero {
             out.verts.push(u);
             if !in_t {
