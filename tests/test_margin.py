@@ -78,12 +78,12 @@ def test_inverse_iteration_settles_or_gives_up_when_stalled():
     assert not ok and len(calls) == 30
 
 
-def _flattened(n, dim, seed):
+def _flattened(n, dim, seed, off=1e-15):
     # A default formation with one vehicle of degree dim moved to the centroid of its
-    # neighbours: a flex at the positions (collinear in 2D, coplanar in 3D). Then 1e-15
+    # neighbours: a flex at the positions (collinear in 2D, coplanar in 3D). Then `off`
     # off the line (plane), far inside the tolerance: on the line exactly, rounding may
-    # cancel to a zero pivot, and a pinned LU that refuses is counted by the shifted
-    # path instead (seen in 2D with SciPy 1.17), which these tests do not want.
+    # cancel to a zero pivot of the pinned LU (it does in 2D with SciPy 1.17), the case
+    # of the test after the next.
     pos, links = _arrays(cr.henneberg(n, dim, seed=seed))
     degree = np.bincount(links.ravel(), minlength=n)
     v = int(np.flatnonzero(degree == dim)[-1])
@@ -92,7 +92,7 @@ def _flattened(n, dim, seed):
     pos[v] = pos[nb].mean(axis=0)
     span = pos[nb[1:]] - pos[nb[0]]
     normal = np.linalg.svd(span)[2][-1] if dim == 3 else np.array([-span[0, 1], span[0, 0]])
-    pos[v] += 1e-15 * normal / np.linalg.norm(normal)
+    pos[v] += off * normal / np.linalg.norm(normal)
     return pos, links
 
 
@@ -109,6 +109,22 @@ def test_a_flex_found_by_the_pinned_path(dim, monkeypatch):
     bound = rigidity_margin(pos, links, method="sparse")
     assert not bound.rigid and not bound.rank_exact and bound.margin == 0.0
     assert dense.rank <= bound.rank < dense.expected_rank
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_flex_at_exactly_degenerate_positions_is_found_above_the_counting_limit(dim, monkeypatch):
+    # Exactly on the line (plane). If the pinned LU meets an exact zero pivot, a big
+    # formation (here: the limit lowered) looks for the flex through the LU moved by the
+    # floor, instead of counting every flex by the shifted path (minutes at 10^5); the
+    # flex found is certain (a Ritz value on R is an upper bound), the rank a bound.
+    pos, links = _flattened(300 if dim == 2 else 200, dim, 4, off=0.0)
+    dense = rigidity_margin(pos, links, method="dense")
+    assert not dense.rigid
+    monkeypatch.setattr(margin_module, "_COUNT_FLEXES_UP_TO", 100)
+    bound = rigidity_margin(pos, links, method="sparse")
+    assert not bound.rigid and not bound.rank_exact and bound.margin == 0.0
+    assert dense.rank <= bound.rank < dense.expected_rank
+    assert not is_infinitesimally_rigid(pos, links, method="sparse")
 
 
 def test_verdict_and_threshold():

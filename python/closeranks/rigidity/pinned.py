@@ -230,9 +230,15 @@ class PinnedInverse:
         return Z - self.T @ (self.T.T @ Z)
 
 
-def pinned_operator(R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links: np.ndarray) -> PinnedInverse | None:
+def pinned_operator(
+    R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links: np.ndarray, shift: float = 0.0
+) -> PinnedInverse | None:
     """``Y -> (R^T R)^+ Y`` on the complement of ``span(T)`` through one LU of the square
     pinned matrix of an isostatic ``R`` (module notes); None if it is singular.
+    ``shift``: the LU of the pinned matrix with each entry moved by up to about ``shift``
+    (at random, reproducibly; same pattern, so the same fill) instead, an approximate
+    operator for a pinned matrix that is exactly singular (Ritz values taken on ``R``
+    stay upper bounds of its singular values whatever the operator).
 
     ``R`` is the rigidity matrix of ``links`` at the centred ``positions`` (any scale),
     ``T`` the orthonormal trivial basis. Rows added later
@@ -257,8 +263,11 @@ def pinned_operator(R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links
     t = T.shape[1]
     piv = linalg.qr(T.T, pivoting=True, mode="r", check_finite=False)[1][:t]
     pins = sp.csr_array((np.ones(t), (np.arange(t), piv)), shape=(t, N))
+    M = sp.vstack([R, pins], format="csr")
+    if shift:
+        M.data += shift * np.random.default_rng(20021210).standard_normal(M.nnz)
     try:
-        lu = _factor(sp.vstack([R, pins], format="csr"), positions, links)
+        lu = _factor(M, positions, links)
     except RuntimeError:  # an exactly singular pivot
         return None
     return PinnedInverse(lu, T, m)
