@@ -341,27 +341,13 @@ impl Bordered {
 /// they fix v's coordinates given the rest, or `None` if there are not `dim` such.
 fn ghost_links(dim: usize, coords: &[u64], v: u32, neighbors: &[u32]) -> Option<Vec<usize>> {
     let mut kept: Vec<usize> = Vec::with_capacity(dim);
-    // Reduced directions, each with its pivot coordinate (row echelon over F_p).
-    let mut basis: Vec<(usize, Vec<u64>)> = Vec::with_capacity(dim);
+    let mut directions = field::Echelon::default();
     for (i, &u) in neighbors.iter().enumerate() {
-        let mut d: Vec<u64> = (0..dim).map(|c| diff(dim, coords, v, u, c)).collect();
-        for (pc, b) in &basis {
-            let f = d[*pc];
-            if f != 0 {
-                for (x, &y) in d.iter_mut().zip(b) {
-                    *x = field::sub_mul(*x, f, y);
-                }
+        if directions.insert((0..dim).map(|c| diff(dim, coords, v, u, c)).collect()) {
+            kept.push(i);
+            if kept.len() == dim {
+                return Some(kept);
             }
-        }
-        let Some(pc) = d.iter().position(|&x| x != 0) else {
-            continue;
-        };
-        let inv = field::inv(d[pc])?;
-        d.iter_mut().for_each(|x| *x = field::mul(*x, inv));
-        basis.push((pc, d));
-        kept.push(i);
-        if kept.len() == dim {
-            return Some(kept);
         }
     }
     None

@@ -100,6 +100,41 @@ pub fn inv(a: u64) -> Option<u64> {
     (a != 0).then(|| pow(a, P - 2))
 }
 
+/// Independent vectors over F_p in row echelon form: each is 1 at its pivot position
+/// and zero at the pivots of the earlier ones, so one pass in insertion order reduces a
+/// vector against all of them.
+#[derive(Clone, Debug, Default)]
+pub struct Echelon {
+    rows: Vec<(usize, Vec<u64>)>,
+}
+
+impl Echelon {
+    /// `w` minus its part in the span of the rows: zero exactly when it lies in it.
+    pub fn reduce(&self, w: &mut [u64]) {
+        for (piv, row) in &self.rows {
+            let c = w[*piv];
+            if c != 0 {
+                for (x, &y) in w.iter_mut().zip(row) {
+                    *x = sub_mul(*x, c, y);
+                }
+            }
+        }
+    }
+
+    /// Keeps `w` (reduced, scaled to 1 at its pivot) if it is independent of the rows;
+    /// whether it was.
+    pub fn insert(&mut self, mut w: Vec<u64>) -> bool {
+        self.reduce(&mut w);
+        let Some(piv) = w.iter().position(|&x| x != 0) else {
+            return false;
+        };
+        let inv = inv(w[piv]).unwrap_or(0);
+        w.iter_mut().for_each(|x| *x = mul(*x, inv));
+        self.rows.push((piv, w));
+        true
+    }
+}
+
 /// Uniform element of `[0, p)` by rejection (61 random bits, reject the single value p).
 #[inline]
 pub fn random_element<R: Rng>(rng: &mut R) -> u64 {

@@ -16,7 +16,7 @@
 use crate::elimination::{Elimination, EliminationOptions};
 use crate::error::{CoreError, Result};
 use crate::factors::Factors;
-use crate::field;
+use crate::field::{self, Echelon};
 use crate::generic::{check_edge, diff, error_bound, n_slots, rigidity_row, trivial_motions};
 use crate::interrupt::Interrupt;
 use crate::memory::{filled, with_capacity};
@@ -33,8 +33,8 @@ pub struct MotionOracle {
     lost_basis: Vec<(u32, u32)>,
     /// `motions[(index * k' + f) * dim + k]`: coordinate k of u_f at a vertex.
     motions: Vec<u64>,
-    /// Echelon basis of the accepted w's: (pivot position, vector with 1 there).
-    basis: Vec<(usize, Vec<u64>)>,
+    /// Echelon basis of the accepted w's.
+    basis: Echelon,
     accepted: Vec<(u32, u32)>,
     error_bound: f64,
 }
@@ -87,7 +87,7 @@ impl MotionOracle {
             deficiency,
             lost_basis,
             motions,
-            basis: Vec::new(),
+            basis: Echelon::default(),
             accepted: Vec::new(),
             error_bound: bound,
         })
@@ -127,7 +127,7 @@ impl MotionOracle {
             deficiency: deficiency_after_loss(dim, n, kept_rank),
             lost_basis,
             motions,
-            basis: Vec::new(),
+            basis: Echelon::default(),
             accepted: Vec::new(),
             error_bound: error_bound(dim, n),
         })
@@ -218,16 +218,7 @@ impl MotionOracle {
             }
             *wf = s;
         }
-        // Each basis vector is zero at the pivots of the earlier ones, so one pass in
-        // insertion order clears every pivot position.
-        for (piv, vec) in &self.basis {
-            let c = w[*piv];
-            if c != 0 {
-                for (x, &y) in w.iter_mut().zip(vec) {
-                    *x = field::sub_mul(*x, c, y);
-                }
-            }
-        }
+        self.basis.reduce(&mut w);
         w
     }
 
@@ -242,15 +233,9 @@ impl MotionOracle {
     /// far, accept it and return true.
     pub fn try_add(&mut self, a: u32, b: u32) -> Result<bool> {
         self.check_candidate(a, b)?;
-        let mut w = self.reduced_w(a, b);
-        let Some(piv) = w.iter().position(|&x| x != 0) else {
+        if !self.basis.insert(self.reduced_w(a, b)) {
             return Ok(false);
-        };
-        let inv = field::inv(w[piv]).unwrap_or(0);
-        for x in w.iter_mut() {
-            *x = field::mul(*x, inv);
         }
-        self.basis.push((piv, w));
         self.accepted.push((a, b));
         Ok(true)
     }
