@@ -624,6 +624,7 @@ def _child_io(box: list, gen: float, spec: dict[str, Any]) -> None:
     links = _shuffled_links(links, spec["seed"])
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "f.json")
+        after = ""
         if spec["what"] == "io-build":
             del f
             mem = _Memory()
@@ -641,10 +642,9 @@ def _child_io(box: list, gen: float, spec: dict[str, Any]) -> None:
             # The rigidity state waits for the first question: say what that costs.
             t0 = time.perf_counter()
             g.is_rigid()
-            first = time.perf_counter() - t0
+            after = f"; then the first is_rigid() {_fmt_time(time.perf_counter() - t0)} (the rigidity state, built on demand)"
         notes = f"file {os.path.getsize(path) / 1e6:.1f} MB" if os.path.exists(path) else ""
-        if spec["what"] == "io-load":
-            notes += f"; then the first is_rigid() {_fmt_time(first)} (the rigidity state, built on demand)"
+        notes += after
         _emit(time=med, times=times, gen=gen, notes=notes, **mem.result())
 
 

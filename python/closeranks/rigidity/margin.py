@@ -271,22 +271,23 @@ def _pinned_smallest(
     square pinned matrix (:mod:`closeranks.rigidity.pinned`), stopping early at a value
     ``<= floor`` (a flex). Returns (ascending Ritz values, converged), or None when the
     pinned matrix is exactly singular (above :data:`_COUNT_FLEXES_UP_TO` columns: and no
-    flex was found through the shifted one)."""
+    flex was found through the perturbed one)."""
     apply = pinned_operator(R, T, pc, e)
-    shifted = apply is None and R.shape[1] > _COUNT_FLEXES_UP_TO
-    if shifted:
+    perturbed = apply is None and R.shape[1] > _COUNT_FLEXES_UP_TO
+    if perturbed:
         # An exactly singular pivot (exactly degenerate positions: a flex, most likely).
         # Counting the flexes exactly takes minutes at this size, so look for one with
-        # the entries of the pinned matrix moved by the floor; only a value found at or below
-        # it counts (a Ritz value is an upper bound), anything else goes to the exact path.
-        apply = pinned_operator(R, T, pc, e, shift=floor)
+        # the entries of the pinned matrix moved by about the floor; only a value found
+        # at or below it counts (a Ritz value is an upper bound), anything else goes to
+        # the exact path.
+        apply = pinned_operator(R, T, pc, e, jitter=floor)
     if apply is None:
         return None
     block = _PINNED_WANT + _PINNED_EXTRA
     sig, X, converged = inverse_iteration(
         R, T, apply, _PINNED_WANT, block, _PINNED_RTOL, _PINNED_STEPS, floor, stop_stalled=True
     )
-    if shifted:
+    if perturbed:
         return (sig, converged) if np.isfinite(sig[0]) and sig[0] <= floor else None
     if not converged and np.all(np.isfinite(sig)):
         # Stalled: the LU is not accurate enough (measured: 3D, 3 10^4 vehicles, relative

@@ -66,7 +66,7 @@ import numpy as np
 from .. import _core
 from .._deps import lazy
 from .matrix import orthonormal
-from .spectrum import ritz
+from .spectrum import RANDOM_SEED, ritz
 
 if TYPE_CHECKING:
     import scipy.linalg as linalg
@@ -231,14 +231,15 @@ class PinnedInverse:
 
 
 def pinned_operator(
-    R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links: np.ndarray, shift: float = 0.0
+    R: sp.csr_array, T: np.ndarray, positions: np.ndarray, links: np.ndarray, jitter: float = 0.0
 ) -> PinnedInverse | None:
     """``Y -> (R^T R)^+ Y`` on the complement of ``span(T)`` through one LU of the square
     pinned matrix of an isostatic ``R`` (module notes); None if it is singular.
-    ``shift``: the LU of the pinned matrix with each entry moved by up to about ``shift``
-    (at random, reproducibly; same pattern, so the same fill) instead, an approximate
-    operator for a pinned matrix that is exactly singular (Ritz values taken on ``R``
-    stay upper bounds of its singular values whatever the operator).
+    ``jitter``: the LU of the pinned matrix with each stored entry moved by a random
+    amount of that standard deviation (reproducibly; the same pattern, so the same fill)
+    instead, an approximate operator for a pinned matrix that is exactly singular (Ritz
+    values taken on ``R`` stay upper bounds of its singular values whatever the
+    operator).
 
     ``R`` is the rigidity matrix of ``links`` at the centred ``positions`` (any scale),
     ``T`` the orthonormal trivial basis. Rows added later
@@ -264,8 +265,8 @@ def pinned_operator(
     piv = linalg.qr(T.T, pivoting=True, mode="r", check_finite=False)[1][:t]
     pins = sp.csr_array((np.ones(t), (np.arange(t), piv)), shape=(t, N))
     M = sp.vstack([R, pins], format="csr")
-    if shift:
-        M.data += shift * np.random.default_rng(20021210).standard_normal(M.nnz)
+    if jitter:
+        M.data += jitter * np.random.default_rng(RANDOM_SEED).standard_normal(M.nnz)
     try:
         lu = _factor(M, positions, links)
     except RuntimeError:  # an exactly singular pivot
@@ -306,7 +307,7 @@ def inverse_iteration(
     (True, 1.172)
     """
     N = R.shape[1]
-    rng = np.random.default_rng(20021210)  # fixed start: reproducible answers
+    rng = np.random.default_rng(RANDOM_SEED)
     X = rng.standard_normal((N, min(block, N - T.shape[1])))
     if start is not None:
         X[:, : start.shape[1]] = start[:, : X.shape[1]]

@@ -32,6 +32,9 @@ __all__ = ["COMPLETE", "CAPPED", "STOPPED", "largest_singular", "smallest_singul
 _SHIFT = 1e-14
 # Most subspace-iteration steps (it stops once settled).
 _ITER_STEPS = 12
+#: Seed of the random start vectors (and perturbations) of the iterations here and in
+#: :mod:`closeranks.rigidity.pinned`: fixed, so the answers are reproducible.
+RANDOM_SEED = 20021210
 
 
 def _orth_first(X: np.ndarray, Y: np.ndarray, rcond: float = 1e-13) -> np.ndarray:
@@ -166,7 +169,7 @@ def smallest_singular(
         sig = ritz(R, orthonormal(eye - T @ (T.T @ eye) if T.shape[1] else eye))[0]
         return sig, STOPPED if stop_at_first_null and sig[0] <= tol else COMPLETE
     si = _ShiftInvert(R, T, smax)
-    rng = np.random.default_rng(20021210)  # fixed start: reproducible answers
+    rng = np.random.default_rng(RANDOM_SEED)
     k = 8
     X = np.zeros((N, 0))
     while True:
