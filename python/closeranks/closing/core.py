@@ -207,12 +207,7 @@ def make_repair(
     if after is not None and after.nearly_flexible:
         notes.append(f"the repaired formation is {after.verdict}")
     length = float(np.add.reduce(c.added_lengths)) if total_length is None else total_length
-    if total_cost is not None:
-        cost = total_cost
-    elif c.added_costs is c.added_lengths and total_length is None:  # "shortest"
-        cost = length
-    else:
-        cost = float(np.add.reduce(c.added_costs))
+    cost = float(np.add.reduce(c.added_costs)) if total_cost is None else total_cost
     fw = f.framework
     dof = fw.dof()  # the verdicts of f.is_rigid() and f.is_isostatic(), read once
     repair = Repair(
