@@ -109,6 +109,15 @@ pub struct Echelon {
 }
 
 impl Echelon {
+    /// How many rows it holds (the rank of what was inserted).
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
     /// `w` minus its part in the span of the rows: zero exactly when it lies in it.
     pub fn reduce(&self, w: &mut [u64]) {
         for (piv, row) in &self.rows {

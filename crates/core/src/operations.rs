@@ -258,10 +258,7 @@ pub fn body_greedy(
     let d = body_motions(dim);
     let width = d * n_bodies.saturating_sub(1);
     let mut accepted = filled(candidates.len(), false)?;
-    // Echelon basis of the accepted rows: (pivot, row scaled to 1 there, zero at the
-    // pivots of the rows before it).
-    let mut basis: Vec<(usize, Vec<u64>)> = Vec::new();
-    let at = |v: u32, k: usize| field::reduce(coords[v as usize * dim + k]);
+    let mut basis = field::Echelon::default();
     for (i, &(a, b)) in candidates.iter().enumerate() {
         if basis.len() >= width {
             break;
@@ -274,26 +271,7 @@ pub fn body_greedy(
                 "candidate ({a}, {b}) does not join two different parts"
             )));
         }
-        let mut line = [0u64; 6];
-        for (k, x) in line.iter_mut().enumerate().take(dim) {
-            *x = field::sub(at(a, k), at(b, k));
-        }
-        if dim == 2 {
-            line[2] = field::sub(
-                field::mul(at(a, 1), at(b, 0)),
-                field::mul(at(a, 0), at(b, 1)),
-            );
-        } else {
-            // p_b × p_a
-            let (pa, pb) = (
-                [at(a, 0), at(a, 1), at(a, 2)],
-                [at(b, 0), at(b, 1), at(b, 2)],
-            );
-            for k in 0..3 {
-                let (i1, i2) = ((k + 1) % 3, (k + 2) % 3);
-                line[3 + k] = field::sub(field::mul(pb[i1], pa[i2]), field::mul(pb[i2], pa[i1]));
-            }
-        }
+        let line = bar_line(dim, coords, a, b);
         let mut row = vec![0u64; width];
         for (part, sign) in [(ba, false), (bb, true)] {
             if part == 0 {
@@ -304,22 +282,36 @@ pub fn body_greedy(
                 row[off + k] = if sign { field::neg(line[k]) } else { line[k] };
             }
         }
-        for (piv, vec) in &basis {
-            let c = row[*piv];
-            if c != 0 {
-                for (x, &y) in row.iter_mut().zip(vec) {
-                    *x = field::sub_mul(*x, c, y);
-                }
-            }
-        }
-        if let Some(piv) = row.iter().position(|&x| x != 0) {
-            let inv = field::inv(row[piv]).expect("non-zero");
-            row.iter_mut().for_each(|x| *x = field::mul(*x, inv));
-            basis.push((piv, row));
-            accepted[i] = true;
-        }
+        accepted[i] = basis.insert(row);
     }
     Ok(accepted)
+}
+
+/// Plücker coordinates of the line through `a` and `b` at `coords`: the constraint a
+/// bar between two bodies puts on their relative motion (direction, then moment:
+/// `p_b × p_a` in 3D, one component in 2D).
+fn bar_line(dim: usize, coords: &[u64], a: u32, b: u32) -> [u64; 6] {
+    let at = |v: u32, k: usize| field::reduce(coords[v as usize * dim + k]);
+    let mut line = [0u64; 6];
+    for (k, x) in line.iter_mut().enumerate().take(dim) {
+        *x = field::sub(at(a, k), at(b, k));
+    }
+    if dim == 2 {
+        line[2] = field::sub(
+            field::mul(at(a, 1), at(b, 0)),
+            field::mul(at(a, 0), at(b, 1)),
+        );
+    } else {
+        let (pa, pb) = (
+            [at(a, 0), at(a, 1), at(a, 2)],
+            [at(b, 0), at(b, 1), at(b, 2)],
+        );
+        for k in 0..3 {
+            let (i1, i2) = ((k + 1) % 3, (k + 2) % 3);
+            line[3 + k] = field::sub(field::mul(pb[i1], pa[i2]), field::mul(pb[i2], pa[i1]));
+        }
+    }
+    line
 }
 
 #[cfg(test)]
