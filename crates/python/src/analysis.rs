@@ -14,7 +14,8 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::{array1, detached, pairs, pairs_array, to_py, Framework};
+use crate::framework::Framework;
+use crate::{array1, detached, pairs, pairs_array, to_py};
 
 fn instance(py: Python<'_>, fw: &Framework) -> PyResult<Instance> {
     let f = fw.lock(py)?;
