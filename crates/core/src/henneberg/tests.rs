@@ -243,6 +243,11 @@ fn replay_refuses_invalid_steps() {
         vertex: v,
         links: l,
     };
+    let split = |v: u32, link: (u32, u32), l: Vec<u32>| Step::Split {
+        vertex: v,
+        link,
+        links: l,
+    };
     assert!(replay(2, &[]).is_err());
     assert_eq!(
         replay(1, std::slice::from_ref(&start)),
@@ -266,21 +271,13 @@ fn replay_refuses_invalid_steps() {
             start.clone(),
             add(2, vec![0, 1]),
             add(3, vec![0, 1]),
-            Step::Split {
-                vertex: 4,
-                link: (0, 2),
-                links: vec![0, 1, 3],
-            },
+            split(4, (0, 2), vec![0, 1, 3]),
         ],
         vec![
             start.clone(),
             add(2, vec![0, 1]),
             add(3, vec![1, 2]),
-            Step::Split {
-                vertex: 4,
-                link: (0, 3),
-                links: vec![0, 3, 1],
-            },
+            split(4, (0, 3), vec![0, 3, 1]),
         ],
     ] {
         assert!(
@@ -288,15 +285,7 @@ fn replay_refuses_invalid_steps() {
             "{bad:?}"
         );
     }
-    let ok = vec![
-        start,
-        add(2, vec![0, 1]),
-        Step::Split {
-            vertex: 3,
-            link: (1, 2),
-            links: vec![1, 2, 0],
-        },
-    ];
+    let ok = vec![start, add(2, vec![0, 1]), split(3, (1, 2), vec![1, 2, 0])];
     assert_eq!(
         replay(2, &ok).unwrap(),
         vec![(0, 1), (0, 2), (0, 3), (1, 3), (2, 3)]
