@@ -16,7 +16,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import closeranks as cr
-from closeranks.io import fileformat, writer
+from closeranks.io import fileformat, reading, writer
 
 HEAD = '{"format": "closeranks.formation/1", "dim": 2, '
 TRIANGLE = '"vehicles": [{"id": 0, "position": [0, 0]}, {"id": 1, "position": [1, 0]}, {"id": 2, "position": [0, 1]}], "links": [[0, 1], [1, 2], [0, 2]]'
@@ -92,7 +92,7 @@ def _described(p: fileformat.ParsedFormation) -> tuple:
 def _outcome(path: Path) -> tuple:
     """What reading ``path`` gives, in a form that compares types too."""
     try:
-        return ("read", _described(fileformat.read(path)))
+        return ("read", _described(reading.read(path)))
     except cr.FormationFileError as exc:
         return ("refused", str(exc))
 
@@ -102,13 +102,13 @@ def test_fast_and_standard_decoding_agree(name: str, tmp_path: Path, monkeypatch
     path = tmp_path / "f.json"
     path.write_text(TEXTS[name], encoding="utf-8", errors="surrogatepass")
     fast = _outcome(path)
-    monkeypatch.setattr(fileformat._core, "scan_formation", lambda data: None)  # orjson's tier
+    monkeypatch.setattr(reading._core, "scan_formation", lambda data: None)  # orjson's tier
     assert _outcome(path) == fast
 
     def refuse(data: bytes) -> None:
         raise orjson.JSONDecodeError("forced", "", 0)
 
-    monkeypatch.setattr(fileformat.orjson, "loads", refuse)  # the standard library alone
+    monkeypatch.setattr(reading.orjson, "loads", refuse)  # the standard library alone
     assert _outcome(path) == fast
     assert gc.isenabled()
 
@@ -267,7 +267,7 @@ def _standard(data: bytes, source: str = "f.json") -> tuple:
     """What the standard library path makes of ``data``: ("read", description) or
     ("refused", message)."""
     try:
-        return ("read", _described(fileformat.parse(fileformat._decode_standard(data, Path(source)), source)))
+        return ("read", _described(fileformat.parse(reading._decode_standard(data, Path(source)), source)))
     except cr.FormationFileError as exc:
         return ("refused", str(exc))
 
@@ -276,7 +276,7 @@ def _scanned_agrees(data: bytes, source: str = "f.json") -> bool:
     """Checks that the scanned tier gives what the standard path gives or None; whether
     it took the text."""
     with fileformat.bulk():
-        got = fileformat._parse_scanned(data, source)
+        got = reading._parse_scanned(data, source)
     if got is None:
         return False
     assert _standard(data, source) == ("read", _described(got))
@@ -293,13 +293,13 @@ def test_scanned_tier_agrees_with_the_standard_path(name: str, tmp_path: Path, m
     path = tmp_path / "f.json"
     path.write_bytes(data)
     assert _outcome(path) == _standard(data, str(path))
-    monkeypatch.setattr(fileformat._core, "scan_formation", lambda data: None)  # orjson's tier
+    monkeypatch.setattr(reading._core, "scan_formation", lambda data: None)  # orjson's tier
     assert _outcome(path) == _standard(data, str(path))
     assert gc.isenabled()
 
 
 def test_scanned_tier_keeps_minus_zero_apart() -> None:
-    got = fileformat._parse_scanned(EDGES["minus zero integer coordinate"][0].encode(), "f")
+    got = reading._parse_scanned(EDGES["minus zero integer coordinate"][0].encode(), "f")
     assert got is not None
     assert [math.copysign(1.0, x) for x in got.positions.ravel()] == [1.0, 1.0, -1.0, -1.0]
 
@@ -308,7 +308,7 @@ def test_every_truncation_is_left_to_the_other_tiers() -> None:
     data = EDGES["unknown keys, history, name, kind, directed"][0].encode()
     assert _scanned_agrees(data)
     for end in range(len(data)):
-        assert fileformat._parse_scanned(data[:end], "f") is None, end
+        assert reading._parse_scanned(data[:end], "f") is None, end
         assert _standard(data[:end])[0] == "refused"
 
 
@@ -322,8 +322,8 @@ def test_read_decodes_only_the_rest_with_orjson(tmp_path: Path, monkeypatch: pyt
         seen.append(data)
         return loads(data)
 
-    monkeypatch.setattr(fileformat.orjson, "loads", spy)
-    parsed = fileformat.read(path)
+    monkeypatch.setattr(reading.orjson, "loads", spy)
+    parsed = reading.read(path)
     assert len(parsed.ids) == 50 and len(seen) == 1
     assert b'"vehicles": []' in seen[0] and b"position" not in seen[0]
 

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import closeranks as cr
 from closeranks import _core
-from closeranks.io import fileformat, writer
+from closeranks.io import checks, reading, writer
 
 #: Formations above this many vehicles are written compact, by the array-level path; the
 #: tests lower the threshold (the real one is tested in test_fileformat_fast.py).
@@ -261,7 +261,7 @@ def test_corrupted_files_are_refused_as_by_the_element_walk(name: str, tmp_path:
     if message is None:  # the links mapped to rows as the id -> row dict maps them
         assert fast[0] == "loaded"
         index = {v["id"]: i for i, v in enumerate(doc["vehicles"])}
-        np.testing.assert_array_equal(fileformat.read(path).links, fileformat.links_to_index(doc["links"], index))
+        np.testing.assert_array_equal(reading.read(path).links, checks.links_to_index(doc["links"], index))
     else:
         assert fast[0] == "refused" and fast[1].startswith(f"{path}: {message}")
     with pytest.MonkeyPatch.context() as mp:  # the passes of the core replaced by plain Python

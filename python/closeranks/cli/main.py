@@ -16,7 +16,7 @@ from typing import NoReturn, Protocol
 from .._core import __version__
 from ..constructions.delaunay import DELAUNAY_METHODS
 from ..errors import FormationError
-from ..io.fileformat import MAX_FILE_SIZE
+from ..io.reading import MAX_FILE_SIZE
 from ..simulation import MAX_STEPS
 from .commands import (
     GENERATORS,

@@ -1,4 +1,4 @@
-"""The formation file format ``closeranks.formation/1`` (JSON): reading, parsing and validation.
+"""The formation file format ``closeranks.formation/1`` (JSON): parsing and validation.
 
 A file is::
 
@@ -14,81 +14,44 @@ with optional ``"directed"`` (``true``: each link is listed maintainer first; ab
 see :mod:`closeranks.model.kinds`), ``"meta"`` (a free object, the user's) and
 ``"history"`` (the Henneberg steps that built it). Unknown top-level keys are kept on a
 round trip. This module works on plain arrays and dicts; it knows nothing of
-:class:`~closeranks.Formation`. Files are written by :func:`closeranks.io.writer.write_document`, through
-the atomic writer of :mod:`closeranks.io.atomic`.
+:class:`~closeranks.Formation`. Files are read by :func:`closeranks.io.reading.read`
+and written by :func:`closeranks.io.writer.write_document`, through the atomic writer of
+:mod:`closeranks.io.atomic`; the checks of ids and links are those of
+:mod:`closeranks.io.checks`.
 
 Validation works on whole arrays first (a million vehicles load in seconds) and only
 walks element by element to *locate* a problem once it knows there is one, so every
 refusal names the problem and where it is (``vehicles[3].position``, ``links[7]``).
 
-Big files are decoded and encoded by orjson (a C JSON library, several times faster
-than the standard one) with the cyclic garbage collector paused (:func:`bulk`). The
-standard decoder stays the judge of what orjson refuses or reads differently (integers
-beyond 64 bits, which orjson reads as floats; nesting between the two libraries'
-limits), so every file is accepted or refused exactly as by the standard library,
-with the same messages.
-
-Before both, a file of the common shape (plain integer ids and numbers, nothing
-unusual) is read in a first tier: the core scans its ``"vehicles"`` and ``"links"``
-straight from the bytes into arrays (:func:`closeranks._core.scan_formation`, without
-a Python object per vehicle or link) and orjson decodes only the rest. Anything that
-tier does not take as it is (a string id, an escaped key, a check that fails) goes to
-the tiers above, unchanged, so it alone never decides a refusal or its message.
+Big documents are built, decoded and encoded with the cyclic garbage collector paused
+(:func:`bulk`).
 """
 
 from __future__ import annotations
 
 import gc
-import json
 import math
-import os
-from collections.abc import Collection, Hashable, Iterator, Sequence
+from collections.abc import Hashable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import orjson
 
 from .. import _core
-from ..errors import FormationError, FormationFileError, InvalidLinkError, UnknownVehicleError
+from ..errors import FormationFileError
 from ..validation import MAX_COORDINATE
+from .checks import check_id, check_pairs, links_to_index
 
 __all__ = [
     "FORMAT",
-    "MAX_FILE_SIZE",
     "ParsedFormation",
-    "Refusals",
-    "FILE_ERRORS",
-    "MEMORY_ERRORS",
     "parse",
-    "read",
     "bulk",
-    "check_id",
-    "check_pairs",
-    "links_to_index",
 ]
 
 FORMAT = "closeranks.formation/1"
 _KNOWN_KEYS = {"format", "dim", "vehicles", "links", "name", "kind", "meta", "history", "directed"}
-
-
-@dataclass(frozen=True)
-class Refusals:
-    """The exception classes a validator raises: a document (a file, or a dict read as
-    one) is refused with :class:`FormationFileError`; links and ids given in memory
-    (``Formation(...)``, ``add_links``) with the classes of in-memory errors."""
-
-    malformed: type[FormationError]
-    unknown_vehicle: type[FormationError]
-    invalid_link: type[FormationError]
-
-
-#: Refusals of documents.
-FILE_ERRORS = Refusals(FormationFileError, FormationFileError, FormationFileError)
-#: Refusals of links and ids given in memory.
-MEMORY_ERRORS = Refusals(FormationError, UnknownVehicleError, InvalidLinkError)
 
 
 @dataclass
@@ -110,108 +73,6 @@ class ParsedFormation:
     directed: bool = False
 
 
-def check_id(value: object, where: str, errors: Refusals = FILE_ERRORS) -> Hashable:
-    """Return ``value`` if it is a valid vehicle id (int or str, not bool), else raise."""
-    if isinstance(value, bool) or not isinstance(value, (int, str, np.integer)):
-        raise errors.malformed(
-            f"{where}: vehicle id {value!r} is a {type(value).__name__}; ids are integers or strings"
-        )
-    return int(value) if isinstance(value, np.integer) else value
-
-
-def links_to_index(
-    links: Any,
-    index: dict[Hashable, int],
-    where: str = "links",
-    *,
-    indices: bool = False,
-    duplicates: bool = True,
-    errors: Refusals = FILE_ERRORS,
-) -> np.ndarray:
-    """Map links to an (m, 2) array of row indices, validating every pair.
-
-    With ``indices=True`` the links are already row indices (an integer array, as
-    :meth:`Formation.to_arrays` gives them) and are only range-checked; otherwise they
-    are pairs of ids. Refuses malformed pairs, unknown vehicles, self-links and
-    duplicated links (in either orientation), naming the offending entry. With
-    ``duplicates=False`` the (sorting) duplicate check is left to the caller: the core
-    refuses duplicates, and :func:`check_pairs` then names the entry. ``errors`` says
-    which exception classes to raise (:data:`FILE_ERRORS` or :data:`MEMORY_ERRORS`).
-    """
-    if indices:
-        arr = np.asarray(links)
-        if arr.size == 0:
-            arr = arr.reshape(0, 2)
-        if arr.dtype.kind not in "iu" or arr.ndim != 2 or arr.shape[1] != 2:
-            raise errors.malformed(
-                f"{where}: expected an (m, 2) integer array of row indices, got {arr.dtype} {arr.shape}"
-            )
-        idx = arr.astype(np.int64, copy=False)
-        bad = np.flatnonzero((idx < 0).any(axis=1) | (idx >= len(index)).any(axis=1))
-        if bad.size:
-            i = int(bad[0])
-            raise errors.unknown_vehicle(
-                f"{where}[{i}]: link {arr[i].tolist()} names a row that does not exist ({len(index)} vehicles)"
-            )
-    else:
-        try:
-            pairs = links.tolist() if isinstance(links, np.ndarray) else list(links)
-        except TypeError:
-            raise errors.malformed(f"{where}: expected a list of [id, id] pairs") from None
-        idx = _pairs_via_dict(pairs, index, where, errors)
-    check_pairs(idx, index, where, duplicates=duplicates, errors=errors)
-    return idx
-
-
-def _pairs_via_dict(pairs: Sequence[Any], index: dict[Hashable, int], where: str, errors: Refusals) -> np.ndarray:
-    out = np.empty((len(pairs), 2), dtype=np.int64)
-    for i, pair in enumerate(pairs):
-        if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
-            raise errors.malformed(f"{where}[{i}]: a link is a pair [id, id], got {pair!r}")
-        a, b = pair
-        for end in (a, b):
-            # 1.0 == 1 and True == 1 as dict keys: refuse such ends by type, not by lookup
-            if isinstance(end, bool) or not isinstance(end, (int, str, np.integer)):
-                raise errors.malformed(
-                    f"{where}[{i}]: link {list(pair)!r} names vehicle {end!r}, a {type(end).__name__}; ids are integers or strings"
-                )
-            if end not in index:
-                raise errors.unknown_vehicle(
-                    f"{where}[{i}]: link {list(pair)!r} names vehicle {end!r}, which does not exist"
-                )
-        out[i, 0] = index[a]
-        out[i, 1] = index[b]
-    return out
-
-
-def check_pairs(
-    idx: np.ndarray, index: Collection[Hashable], where: str, duplicates: bool = True, errors: Refusals = FILE_ERRORS
-) -> None:
-    """Refuse self-links and (with ``duplicates``) duplicated links in an (m, 2) index
-    array; ``index`` holds the ids in row order (a list, or a dict id -> row)."""
-    if idx.shape[0] == 0:
-        return
-    ids = None
-    selfs = np.flatnonzero(idx[:, 0] == idx[:, 1])
-    if selfs.size:
-        i = int(selfs[0])
-        ids = ids or list(index)
-        raise errors.invalid_link(f"{where}[{i}]: self-link of vehicle {ids[idx[i, 0]]!r}")
-    if not duplicates:
-        return
-    lo = np.minimum(idx[:, 0], idx[:, 1])
-    hi = np.maximum(idx[:, 0], idx[:, 1])
-    key = lo * (len(index) + 1) + hi
-    order = np.argsort(key, kind="stable")
-    dup = np.flatnonzero(key[order][1:] == key[order][:-1])
-    if dup.size:
-        first, second = sorted((int(order[dup[0]]), int(order[dup[0] + 1])))
-        ids = list(index)
-        a, b = ids[idx[second, 0]], ids[idx[second, 1]]
-        short = where.rsplit(": ", 1)[-1]  # "links", without the file name again
-        raise errors.invalid_link(f"{where}[{second}]: duplicated link [{a!r}, {b!r}] (also {short}[{first}])")
-
-
 def parse(doc: Any, source: str = "formation") -> ParsedFormation:
     """Validate a decoded JSON document and return it as arrays.
 
@@ -227,12 +88,12 @@ def parse(doc: Any, source: str = "formation") -> ParsedFormation:
     FormationFileError
         Naming the problem and where it is.
     """
-    dim = _header(doc, source)
+    dim = check_header(doc, source)
     vehicles = doc.get("vehicles")
     if not isinstance(vehicles, list):
         raise FormationFileError(f'{source}: "vehicles" must be a list of {{"id", "position"}} objects')
     table = _core.vehicle_table(vehicles, dim)  # one pass, or None for anything unusual
-    if table is not None and _within_bounds(table[1]):
+    if table is not None and within_bounds(table[1]):
         ids, positions = table
     else:
         ids, coords = _vehicle_columns(vehicles, source)
@@ -252,10 +113,10 @@ def parse(doc: Any, source: str = "formation") -> ParsedFormation:
         idx = links_to_index(links, index, where=f"{source}: links", duplicates=False)
     else:  # no id -> row dict to build (a tenth of a load at 10^6)
         check_pairs(idx, ids, f"{source}: links", duplicates=False)
-    return _document(doc, source, dim, ids, positions, idx)
+    return parsed_document(doc, source, dim, ids, positions, idx)
 
 
-def _header(doc: Any, source: str) -> int:
+def check_header(doc: Any, source: str) -> int:
     """The checks of a document before its vehicles (a JSON object, the format, the
     dim); the dim."""
     if not isinstance(doc, dict):
@@ -269,11 +130,11 @@ def _header(doc: Any, source: str) -> int:
     return dim
 
 
-def _document(
+def parsed_document(
     doc: dict[str, Any], source: str, dim: int, ids: list[Hashable], positions: np.ndarray, idx: np.ndarray
 ) -> ParsedFormation:
     """The checked vehicles and links with the document's other members, checked (the
-    last checks of :func:`parse`, shared with the scanned tier of :func:`read`)."""
+    last checks of :func:`parse`, shared with the scanned tier of :func:`closeranks.io.reading.read`)."""
     name = doc.get("name")
     if name is not None and not isinstance(name, str):
         raise FormationFileError(f'{source}: "name" must be a string')
@@ -338,14 +199,14 @@ def _vehicle_columns(vehicles: list[Any], source: str) -> tuple[list[Hashable], 
     return ids, coords
 
 
-def _within_bounds(positions: np.ndarray) -> bool:
+def within_bounds(positions: np.ndarray) -> bool:
     """Whether every coordinate is finite and within +-MAX_COORDINATE."""
     return positions.size == 0 or bool(np.isfinite(positions).all() and np.abs(positions).max() <= MAX_COORDINATE)
 
 
 def _positions(coords: list[Any], dim: int, source: str) -> np.ndarray:
     arr = _table(coords, dim, integers=False)
-    if arr is not None and _within_bounds(arr):
+    if arr is not None and within_bounds(arr):
         return arr
     for i, c in enumerate(coords):
         where = f"{source}: vehicles[{i}].position"
@@ -397,10 +258,10 @@ def _is_range(ids: list[Any]) -> bool:
 def _range_links(links: list[Any], n: int) -> np.ndarray | None:
     """Links as row indices when every end is an int id in 0..n-1 (ids 0..n-1), in C
     loops; None when anything is off, so the element-wise path can name the entry."""
-    return _in_range(_table(links, 2, integers=True), n)
+    return in_range(_table(links, 2, integers=True), n)
 
 
-def _in_range(ends: np.ndarray | None, n: int) -> np.ndarray | None:
+def in_range(ends: np.ndarray | None, n: int) -> np.ndarray | None:
     """The (m, 2) int ids ``ends`` as row indices when all are in 0..n-1 (ids 0..n-1)."""
     return None if ends is None or ((ends < 0) | (ends >= n)).any() else ends
 
@@ -414,10 +275,10 @@ def _int_ids(ids: list[Any]) -> np.ndarray | None:
         arr: np.ndarray = np.fromiter(ids, dtype=np.int64, count=len(ids))
     except OverflowError:
         return None
-    return _distinct(arr)
+    return distinct(arr)
 
 
-def _distinct(ids: np.ndarray) -> np.ndarray | None:
+def distinct(ids: np.ndarray) -> np.ndarray | None:
     """``ids`` (int64) when no two are equal, else None."""
     ordered = np.sort(ids)
     return None if (ordered[1:] == ordered[:-1]).any() else ids
@@ -428,10 +289,10 @@ def _int_links(links: list[Any], ids: np.ndarray) -> np.ndarray | None:
     binary search over the sorted ids instead of a dict lookup per end (four times
     faster at 10^6 vehicles); None when anything is off, so the element-wise path can
     name the entry."""
-    return _rows_of(_table(links, 2, integers=True), ids)
+    return rows_of(_table(links, 2, integers=True), ids)
 
 
-def _rows_of(ends: np.ndarray | None, ids: np.ndarray | None) -> np.ndarray | None:
+def rows_of(ends: np.ndarray | None, ids: np.ndarray | None) -> np.ndarray | None:
     """The (m, 2) int ids ``ends`` as rows of the distinct int64 ``ids``, by a binary
     search; None when an end is not one of them (or either is None)."""
     if ends is None or ids is None:
@@ -442,138 +303,6 @@ def _rows_of(ends: np.ndarray | None, ids: np.ndarray | None) -> np.ndarray | No
     ordered = ids[order]
     at = np.minimum(np.searchsorted(ordered, ends), ids.size - 1)
     return order[at] if (ordered[at] == ends).all() else None
-
-
-#: Largest formation file :func:`read` reads by default (bytes): 1 GiB, about ten
-#: million vehicles. Anything longer (an input that never ends, such as a link to
-#: /dev/zero) is refused once this much has been read; ``max_size`` raises the limit.
-MAX_FILE_SIZE = 1 << 30
-
-
-def read(path: str | os.PathLike[str], *, max_size: int = MAX_FILE_SIZE) -> ParsedFormation:
-    """Read and validate a formation file.
-
-    Parameters
-    ----------
-    path : path-like
-    max_size : int
-        Refuse a file longer than this many bytes (default :data:`MAX_FILE_SIZE`); at
-        most ``max_size + 1`` bytes are ever read.
-
-    Raises
-    ------
-    FormationFileError
-        If the file cannot be read, is longer than ``max_size``, is not JSON (or nests
-        too deeply), or is not a valid formation.
-    """
-    p = Path(path)
-    if isinstance(max_size, bool) or not isinstance(max_size, (int, np.integer)) or max_size < 1:
-        raise FormationError(f"max_size must be a positive number of bytes, got {max_size!r}")
-    try:
-        with open(p, "rb") as fh:
-            data = fh.read(int(max_size) + 1)
-    except FileNotFoundError:
-        raise FormationFileError(f"{p}: no such file") from None
-    except OSError as exc:
-        raise FormationFileError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    if len(data) > max_size:
-        raise FormationFileError(
-            f"{p}: longer than {int(max_size)} bytes, the limit on a formation file "
-            "(raise it with max_size=, on the command line --max-input-size)"
-        )
-    with bulk():
-        fast = _parse_scanned(data, str(p))
-        if fast is None:
-            fast = _parse_fast(data, str(p))
-        return fast if fast is not None else parse(_decode_standard(data, p), source=str(p))
-
-
-#: Nesting that orjson reads but the standard decoder (recursion limit 1000) may refuse.
-_STANDARD_DEPTH = 900
-#: Floats this large may be integers that orjson read as floats (beyond 64 bits).
-_INT64_LIMIT = 2.0**63
-
-
-def _parse_scanned(data: bytes, source: str) -> ParsedFormation | None:
-    """The document as :func:`parse` makes it, its vehicles and links scanned from the
-    bytes by the core and only the rest decoded by orjson (under a third of the time at 10^6
-    vehicles); None where the other tiers must decide: the text is not of the plain
-    common shape, or a check fails (they name the problem)."""
-    scanned = _core.scan_formation(data)
-    if scanned is None:
-        return None
-    rest, ids, positions, ends, range_ids = scanned
-    try:
-        doc = orjson.loads(rest)
-        dim = _header(doc, source)
-    except (orjson.JSONDecodeError, FormationFileError):
-        return None
-    positions = positions if ids.size else positions.reshape(0, dim)
-    if positions.shape[1] != dim or not _within_bounds(positions):
-        return None
-    idx = _in_range(ends, ids.size) if range_ids else _rows_of(ends, _distinct(ids))
-    if idx is None:
-        return None
-    id_list: list[Hashable] = ids.tolist()
-    try:
-        check_pairs(idx, id_list, f"{source}: links", duplicates=False)
-        parsed = _document(doc, source, dim, id_list, positions, idx)
-    except FormationFileError:
-        return None
-    return None if _read_differently([parsed.meta, parsed.history, parsed.extra]) else parsed
-
-
-def _parse_fast(data: bytes, source: str) -> ParsedFormation | None:
-    """The document as :func:`parse` makes it from orjson's decoding; None where the
-    standard decoder must decide (orjson refuses the text, a refusal is to be named, or
-    orjson may have read the text differently)."""
-    try:
-        doc = orjson.loads(data)
-    except orjson.JSONDecodeError:
-        return None
-    try:
-        parsed = parse(doc, source)
-    except FormationFileError:
-        return None
-    if parsed.positions.size and np.abs(parsed.positions).max() >= _INT64_LIMIT:
-        return None
-    return None if _read_differently([parsed.meta, parsed.history, parsed.extra]) else parsed
-
-
-def _read_differently(value: Any) -> bool:
-    """Whether the free data (meta, history, unknown keys) holds what orjson may decode
-    otherwise than the standard library: a float of 2^63 or more (an integer literal
-    beyond 64 bits becomes a float), or nesting near the standard decoder's limit."""
-    stack = [(value, 0)]
-    while stack:
-        v, depth = stack.pop()
-        if isinstance(v, (dict, list)):
-            if depth >= _STANDARD_DEPTH:
-                return True
-            stack.extend((x, depth + 1) for x in (v.values() if isinstance(v, dict) else v))
-        elif isinstance(v, float) and abs(v) >= _INT64_LIMIT:
-            return True
-    return False
-
-
-def _decode_standard(data: bytes, p: Path) -> Any:
-    """The standard library's decoding, which names every refusal."""
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise FormationFileError(f"{p}: not UTF-8 text (byte {exc.start})") from None
-    try:
-        return json.loads(text, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as exc:
-        raise FormationFileError(f"{p}: not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})") from None
-    except RecursionError:
-        raise FormationFileError(f"{p}: not a formation: JSON nested too deeply") from None
-    except ValueError as exc:
-        raise FormationFileError(f"{p}: {exc}") from None
-
-
-def _refuse_constant(name: str) -> float:
-    raise ValueError(f"non-finite number {name} in the file (coordinates must be finite)")
 
 
 @contextmanager

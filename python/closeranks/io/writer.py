@@ -2,7 +2,7 @@
 formation's arrays, and the document written atomically, indented for people and
 compact above :data:`COMPACT_ABOVE` vehicles, big members encoded by orjson (with
 integer ids: orjson's text of the flat arrays, spliced into records by the core)
-(:mod:`closeranks.io.fileformat` reads them back)."""
+(:mod:`closeranks.io.reading` reads them back)."""
 
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import FormationError, InvalidLinkError
-from ..io.fileformat import MEMORY_ERRORS, links_to_index
+from ..io.checks import MEMORY_ERRORS, links_to_index
 from . import registry
 from .graph import FormationGraph
 from .state import VehicleId

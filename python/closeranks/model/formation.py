@@ -9,18 +9,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import FormationError
-from ..io.fileformat import (
-    FILE_ERRORS,
-    FORMAT,
-    MAX_FILE_SIZE,
-    MEMORY_ERRORS,
-    ParsedFormation,
-    bulk,
-    check_id,
-    links_to_index,
-    parse,
-    read,
-)
+from ..io.checks import FILE_ERRORS, MEMORY_ERRORS, check_id, links_to_index
+from ..io.fileformat import FORMAT, ParsedFormation, bulk, parse
+from ..io.reading import MAX_FILE_SIZE, read
 from ..io.writer import document_members, encoded_members, write_document
 from ..validation import check_json
 from .coords import as_positions

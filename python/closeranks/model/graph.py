@@ -14,7 +14,7 @@ from collections.abc import Iterable, Iterator, Sequence
 import numpy as np
 
 from ..errors import FormationError, InvalidLinkError, InvalidStepError
-from ..io.fileformat import MEMORY_ERRORS, check_id, links_to_index
+from ..io.checks import MEMORY_ERRORS, check_id, links_to_index
 from . import registry
 from .kinds import PLAIN
 from .state import FormationState, PositionsView, VehicleId

@@ -40,7 +40,7 @@ import numpy as np
 
 from .. import _core
 from ..errors import FormationError, InvalidLinkError, NotRigidError, UnknownVehicleError
-from ..io.fileformat import MEMORY_ERRORS, Refusals, check_id, check_pairs
+from ..io.checks import MEMORY_ERRORS, Refusals, check_id, check_pairs
 from ..validation import check_coordinates, real_array
 from .coords import as_positions
 
