@@ -1,4 +1,4 @@
-"""Types of the Rust binding ``closeranks._core`` (crates/python/src/lib.rs).
+"""Types of the Rust binding ``closeranks._core`` (crates/python/src/).
 
 The core works on vertex *slots* (``u32``): a slot is never reused after its vertex is
 removed. Arrays of pairs are ``(m, 2)`` ``uint32`` arrays; arrays passed in must have
