@@ -229,7 +229,15 @@ impl Pebbling {
                 node.parent = x;
                 match visit(y, node.free()) {
                     Visit::Skip => {}
-                    Visit::Enter => self.queue.push(y),
+                    Visit::Enter => {
+                        let out = node.out;
+                        self.queue.push(y);
+                        for z in out {
+                            if z != NONE {
+                                prefetch(&self.nodes, z);
+                            }
+                        }
+                    }
                     Visit::Stop => return Search::Stopped(y),
                 }
             }
@@ -362,6 +370,25 @@ impl Pebbling {
         }
         members
     }
+}
+
+/// Asks the processor for the record of slot `z` ahead of its use: a search that
+/// enters a vertex reads its out-neighbours' records when it expands it, later. Long
+/// searches miss the cache at nearly every step, and these requests overlap the misses
+/// (the pebble game of a 10^6-vehicle load: 5.5-5.6 s -> 4.5-4.6 s CPU geometric,
+/// 2.3-2.7 s -> 1.6-1.8 s at 3·10^5 unrelated). A plain load in its place gained nothing.
+#[inline(always)]
+fn prefetch(nodes: &[Node], z: u32) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint: it never faults and reads nothing the program sees,
+    // whatever the address (here one within `nodes` anyway).
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            nodes.as_ptr().wrapping_add(z as usize).cast::<i8>(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (nodes, z);
 }
 
 #[cfg(test)]

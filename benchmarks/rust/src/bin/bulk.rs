@@ -1,5 +1,6 @@
-//! Bulk load (`Framework::add_edges`) of a 2D formation, CPU and wall time, best of
-//! `reps`: the families of benchmarks/run.py (geometric, unrelated, uniform).
+//! Bulk load (`Framework::add_edges`) of a 2D formation and the pebble game it waits
+//! for (`Framework::rank`), CPU and wall time, best of `reps`: the families of
+//! benchmarks/run.py (geometric, unrelated, uniform).
 //!
 //! Usage: `cargo run --release --bin bulk -- n family [reps]`.
 
@@ -49,7 +50,9 @@ fn main() {
     }
     let mut edges = built.edges.clone();
     shuffle(&mut edges, &mut rng);
-    let (mut best_cpu, mut best_wall) = (f64::INFINITY, f64::INFINITY);
+    // The load only records the links; the pebble game takes them on the first
+    // question (`rank`), so the two are timed apart.
+    let (mut load, mut game, mut wall) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
     let mut rank = 0;
     for _ in 0..reps {
         let (c, t) = (cpu(), Instant::now());
@@ -57,9 +60,14 @@ fn main() {
         fw.add_vertices(n).expect("vertices");
         fw.add_edges(&edges, Some(&points), &Interrupt::never())
             .expect("valid edges");
-        best_wall = best_wall.min(t.elapsed().as_secs_f64());
-        best_cpu = best_cpu.min(cpu() - c);
+        let c_loaded = cpu();
         rank = fw.rank(&Interrupt::never()).expect("rank");
+        let c_done = cpu();
+        wall = wall.min(t.elapsed().as_secs_f64());
+        load = load.min(c_loaded - c);
+        game = game.min(c_done - c_loaded);
     }
-    println!("{family} n={n} rank={rank}: add_edges best of {reps}: cpu {best_cpu:.3} s, wall {best_wall:.3} s");
+    println!(
+        "{family} n={n} rank={rank}, best of {reps}: cpu load {load:.3} s + pebble game {game:.3} s, wall (both) {wall:.3} s"
+    );
 }
