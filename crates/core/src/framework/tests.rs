@@ -1,3 +1,7 @@
+//! Tests of the framework: losses with both oracles, refused and interrupted repairs
+//! rolled back, bulk loads (all or nothing, the state on demand), errors that change
+//! nothing, components and redundancy in slot numbering.
+
 use super::*;
 use crate::henneberg::random_henneberg;
 use std::cell::Cell;
