@@ -76,7 +76,7 @@ pub(crate) fn check_edge(n_slots: usize, (i, j): (u32, u32)) -> Result<()> {
 
 /// Coordinate `k` of slot `v`, reduced modulo p (callers may pass any u64).
 #[inline]
-fn coord(dim: usize, coords: &[u64], v: u32, k: usize) -> u64 {
+pub(crate) fn coord(dim: usize, coords: &[u64], v: u32, k: usize) -> u64 {
     field::reduce(coords[v as usize * dim + k])
 }
 

@@ -28,7 +28,7 @@
 use crate::elimination::{Elimination, EliminationOptions};
 use crate::error::{CoreError, Result};
 use crate::field;
-use crate::generic::{check_edge, n_slots, rigidity_rows};
+use crate::generic::{check_edge, coord, diff, n_slots, rigidity_rows};
 use crate::interrupt::Interrupt;
 use crate::memory::{filled, with_capacity};
 use crate::pebbling::{Adjacency, Marks, Pebbling, NONE};
@@ -291,10 +291,10 @@ pub fn body_greedy(
 /// bar between two bodies puts on their relative motion (direction, then moment:
 /// `p_b × p_a` in 3D, one component in 2D).
 fn bar_line(dim: usize, coords: &[u64], a: u32, b: u32) -> [u64; 6] {
-    let at = |v: u32, k: usize| field::reduce(coords[v as usize * dim + k]);
+    let at = |v: u32, k: usize| coord(dim, coords, v, k);
     let mut line = [0u64; 6];
     for (k, x) in line.iter_mut().enumerate().take(dim) {
-        *x = field::sub(at(a, k), at(b, k));
+        *x = diff(dim, coords, a, b, k);
     }
     if dim == 2 {
         line[2] = field::sub(
