@@ -264,6 +264,26 @@ impl PebbleGame {
         Ok(independent)
     }
 
+    /// Records the new edge (u, v), which the caller knows to be independent, covered
+    /// by a free pebble found inside `region` (sorted vertices) when one is in reach
+    /// there, else as [`add_edge`](Self::add_edge) would; `Ok(true)` if independent.
+    ///
+    /// A tight set T (|E(T)| = 2|T| - 3) spends at most three pebbles on edges leaving
+    /// it, so once a vertex of T is removed, a free pebble of T - v is in reach from
+    /// the ends of any independent edge inside T - v without leaving it: a closed set
+    /// R without one would count |E(R)| = 2|R| - 3 or more with the edge.
+    pub fn insert_within(&mut self, u: u32, v: u32, region: &[u32]) -> Result<bool> {
+        self.check_pair(u, v)?;
+        let independent =
+            self.pebbles.pebble_within(u, v, region).is_some() || self.pebbles.gather(u, v, 4);
+        if independent {
+            self.insert_independent(u, v);
+        } else {
+            self.push_redundant(u, v);
+        }
+        Ok(independent)
+    }
+
     /// Undoes the latest `add_edge(u, v)` (nothing removed since): no redundant edge
     /// can become independent, so none is promoted.
     pub fn undo_add_edge(&mut self, u: u32, v: u32) -> Result<()> {
@@ -342,6 +362,17 @@ impl PebbleGame {
         }
         comps.sort_unstable();
         Ok(comps)
+    }
+
+    /// The vertices (sorted) of the rigid component that holds the edge or implied
+    /// pair (u, v). May reorient pebbles.
+    pub fn component_of(&mut self, g: &impl Adjacency, u: u32, v: u32) -> Result<Vec<u32>> {
+        self.check_vertex(u)?;
+        self.check_vertex(v)?;
+        let mut marks = Marks::new(self.pebbles.n_slots())?;
+        let mut members = self.pebbles.grow_component(g, u, v, 1, &mut marks);
+        members.sort_unstable();
+        Ok(members)
     }
 
     /// Edges that lie in some rigidity circuit (removing one keeps the rank), as

@@ -313,6 +313,33 @@ impl Pebbling {
         Some(true)
     }
 
+    /// Brings a free pebble onto `u` or `v` along a path inside `region` (sorted slots,
+    /// besides `u` and `v`); the slot that holds it, or `None` if none is in reach there.
+    pub(crate) fn pebble_within(&mut self, u: u32, v: u32, region: &[u32]) -> Option<u32> {
+        if let Some(&end) = [u, v].iter().find(|&&x| self.nodes[x as usize].free() > 0) {
+            return Some(end);
+        }
+        let mut unlimited = usize::MAX;
+        let found = self.bfs(&[u, v], &[], &mut unlimited, |y, free| {
+            if region.binary_search(&y).is_err() {
+                Visit::Skip
+            } else if free > 0 {
+                Visit::Stop
+            } else {
+                Visit::Enter
+            }
+        });
+        let Search::Stopped(y) = found else {
+            return None;
+        };
+        let mut root = y;
+        while self.nodes[root as usize].parent != NONE {
+            root = self.nodes[root as usize].parent;
+        }
+        self.reverse_path(root, y);
+        Some(root)
+    }
+
     /// Does a free pebble lie within reach of `w` (not through the pinned `u`, `v`)?
     /// Vertices marked inside in round `r` reach none; vertices marked outside reach
     /// one. On failure the vertices it reached are left in [`queued`](Self::queued).

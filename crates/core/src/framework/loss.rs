@@ -1,6 +1,7 @@
 //! Losing a vertex and closing ranks: the pebble game judges the candidates in 2D, the
 //! motion oracle (from the kept system or a fresh elimination) otherwise.
 
+use super::local::LocalDecision;
 use super::{Framework, Loss, Oracle};
 use crate::bordered::Bordered;
 use crate::closing::{greedy, IndependenceOracle};
@@ -174,13 +175,17 @@ impl Framework {
     }
 
     /// The pebble game judges candidates by inserting them after the loss; a refused
-    /// or interrupted repair is undone exactly.
+    /// or interrupted repair is undone exactly. A small rigid piece around `v`, when
+    /// there is one, decides instead (see [`super::local`]).
     fn lose_with_pebbles(
         &mut self,
         v: u32,
         candidates: &[(u32, u32)],
         stop: &Interrupt,
     ) -> Result<Loss> {
+        if let Some(decided) = self.decide_in_piece(v, candidates, stop)? {
+            return self.lose_as_decided(v, decided);
+        }
         let removed = self.graph.remove_vertex_undoable(v)?;
         let pg = self
             .pebble
@@ -217,6 +222,43 @@ impl Framework {
                 Err(e)
             }
         }
+    }
+
+    /// Applies a piece's decision: `v` goes and its links come, each covered by a
+    /// pebble from inside the piece; nothing changes when some are missing.
+    fn lose_as_decided(&mut self, v: u32, decided: LocalDecision) -> Result<Loss> {
+        let neighbors = self.graph.neighbors(v).to_vec();
+        let LocalDecision {
+            added,
+            deficiency,
+            missing,
+            piece,
+        } = decided;
+        if missing > 0 {
+            return Ok(Loss {
+                neighbors,
+                added: Vec::new(),
+                deficiency,
+                missing,
+            });
+        }
+        self.graph.remove_vertex(v)?;
+        let pg = self
+            .pebble
+            .as_mut()
+            .ok_or_else(|| CoreError::Invalid("no pebble game".into()))?;
+        pg.remove_vertex(&self.graph, v, &neighbors)?;
+        for &(a, b) in &added {
+            self.graph.add_edge(a, b)?;
+            let independent = pg.insert_within(a, b, &piece)?;
+            debug_assert!(independent, "the piece took the dependent ({a}, {b})");
+        }
+        Ok(Loss {
+            neighbors,
+            added,
+            deficiency,
+            missing: 0,
+        })
     }
 
     /// Takes back the links a repair added (latest first) and restores the lost vertex

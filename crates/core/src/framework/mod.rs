@@ -410,6 +410,7 @@ fn shuffled_order(n: usize, seed: u64) -> Vec<usize> {
     order
 }
 
+mod local;
 mod loss;
 mod pebbles;
 

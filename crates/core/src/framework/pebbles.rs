@@ -98,6 +98,19 @@ impl Pebbles {
         game.add_edge(&view, a, b)
     }
 
+    /// [`PebbleGame::insert_within`] for the slots `u`, `v` and `region`.
+    pub(super) fn insert_within(&mut self, u: u32, v: u32, region: &[u32]) -> Result<bool> {
+        let (a, b) = (self.g(u)?, self.g(v)?);
+        let mut inside: Vec<u32> = region.iter().map(|&w| self.g(w)).collect::<Result<_>>()?;
+        inside.sort_unstable();
+        self.game.insert_within(a, b, &inside)
+    }
+
+    /// Is the game isostatic: every edge independent, on `rigid_rank` of them?
+    pub(super) fn is_isostatic(&self, rigid_rank: usize) -> bool {
+        self.game.rank() == rigid_rank && self.game.n_edges() == rigid_rank
+    }
+
     pub(super) fn undo_add_edge(&mut self, u: u32, v: u32) -> Result<()> {
         let (a, b) = (self.g(u)?, self.g(v)?);
         self.game.undo_add_edge(a, b)

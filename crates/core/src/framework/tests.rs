@@ -324,3 +324,70 @@ fn components_and_redundancy_in_slot_numbering() {
     three.add_vertices(3).unwrap();
     assert!(three.rigid_components(&never()).is_err());
 }
+
+/// The losses a rigid piece around the lost vertex decides (see `local`) take the same
+/// links as the motion oracle, an exact test of another kind, over a long run of random
+/// losses; afterwards the pebble game still answers as one built afresh.
+#[test]
+fn losses_decided_in_a_piece_agree_with_the_motion_oracle() {
+    let built = random_henneberg(400, 2, 0.3, true, 11, &never()).unwrap();
+    let mut fw = Framework::new(2, 11).unwrap();
+    fw.add_vertices(400).unwrap();
+    fw.add_edges(&built.edges, Some(&built.points), &never())
+        .unwrap();
+    let mut alive: Vec<u32> = (0..400).collect();
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    let mut in_piece = 0;
+    for _ in 0..150 {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let v = alive.swap_remove((state % alive.len() as u64) as usize);
+        let cand = fw.candidate_pairs(v).unwrap();
+        in_piece += usize::from(fw.decide_in_piece(v, &cand, &never()).unwrap().is_some());
+        let mut other = fw.clone();
+        let a = fw.lose(v, &cand, Oracle::Auto, &never()).unwrap();
+        let b = other.lose(v, &cand, Oracle::Motions, &never()).unwrap();
+        assert_eq!(a, b, "vertex {v}");
+        assert_eq!(fw.dof(&never()).unwrap(), 0);
+    }
+    assert!(
+        in_piece >= 30,
+        "only {in_piece} losses were decided in a piece"
+    );
+    let mut fresh = Framework::new(2, 11).unwrap();
+    fresh.add_vertices(400).unwrap();
+    for v in 0..400u32 {
+        if !fw.graph().is_alive(v) {
+            fresh.remove_vertex(v).unwrap();
+        }
+    }
+    fresh
+        .add_edges(&fw.graph().edges(), None, &never())
+        .unwrap();
+    assert_eq!(fresh.rank(&never()).unwrap(), fw.rank(&never()).unwrap());
+    // Flexible again, so that independence has answers of both kinds to agree on.
+    for &(a, b) in fw.graph().edges().iter().step_by(37) {
+        fw.remove_edge(a, b).unwrap();
+        fresh.remove_edge(a, b).unwrap();
+    }
+    assert_eq!(fresh.rank(&never()).unwrap(), fw.rank(&never()).unwrap());
+    let mut independent = 0;
+    for &v in alive.iter().take(40) {
+        for &w in alive.iter().rev().take(10) {
+            if v != w && !fw.graph().has_edge(v, w) {
+                let (x, y) = (
+                    fw.is_independent(v, w, &never()),
+                    fresh.is_independent(v, w, &never()),
+                );
+                let x = x.unwrap();
+                assert_eq!(x, y.unwrap(), "pair ({v}, {w})");
+                independent += usize::from(x);
+            }
+        }
+    }
+    assert!(
+        independent > 0 && independent < 400,
+        "{independent} of 400 pairs independent"
+    );
+}
