@@ -13,6 +13,7 @@ import numpy.typing as npt
 __version__: str
 
 _U32 = npt.NDArray[np.uint32]
+_F64 = npt.NDArray[np.float64]
 
 class Framework:
     """Graph and rigidity state of a formation, on vertex slots: an incremental (2,3)
@@ -57,6 +58,10 @@ class Framework:
     def candidate_pairs(self, v: int) -> _U32:
         """Non-adjacent pairs of neighbours of ``v``, as (a, b) rows with a < b, in
         ascending order of (a, b) (the closing greedy's tie order relies on it)."""
+    def candidates_by_length(self, v: int, positions: _F64) -> tuple[_U32, _F64]:
+        """:meth:`candidate_pairs` of ``v`` with their lengths at ``positions``
+        ``(n_slots, dim)``, shortest first (ties in pair order); the lengths have the
+        bits of ``np.linalg.norm`` of the differences."""
     def lose(self, v: int, candidates: _U32, oracle: str = "auto") -> tuple[_U32, int, int, int | None]:
         """Loses ``v`` and closes ranks with the first independent ``candidates``:
         ``(added, deficiency, missing, restored slot or None)``."""

@@ -229,6 +229,27 @@ impl Framework {
         let c = self.lock(py)?.candidate_pairs(v).map_err(to_py)?;
         pairs_array(py, &c)
     }
+    /// (pairs (m, 2), lengths (m,)): the candidate pairs of `v`, shortest first at
+    /// `positions` (n_slots, dim), ties in pair order.
+    #[allow(clippy::type_complexity)]
+    fn candidates_by_length<'py>(
+        &self,
+        py: Python<'py>,
+        v: u32,
+        positions: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<(Bound<'py, PyArray2<u32>>, Bound<'py, PyArray1<f64>>)> {
+        let pts = positions
+            .as_slice()
+            .map_err(|_| invalid("positions must be a C-contiguous float64 array"))?;
+        let fw = self.lock(py)?;
+        if positions.shape()[1] != fw.dim() {
+            return Err(invalid(format!("positions must have {} columns", fw.dim())));
+        }
+        let rows = fw.candidates_by_length(v, pts).map_err(to_py)?;
+        drop(fw);
+        let (c, lengths): (Vec<(u32, u32)>, Vec<f64>) = rows.into_iter().unzip();
+        Ok((pairs_array(py, &c)?, array1(py, &lengths)?))
+    }
     /// Returns (added (s, 2), deficiency, missing, None). A refused repair (missing > 0)
     /// or an interrupted one leaves the framework exactly as it was: the vehicle keeps
     /// its slot, so the last item (once the slot it was re-created in) is always None.

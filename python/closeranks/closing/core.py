@@ -27,7 +27,7 @@ from ..rigidity.margin import formation_margin
 from .at_positions import choose_at_positions
 from .options import LossOptions
 from .repair import Repair
-from .strategies import STIFFEST, candidate_costs
+from .strategies import STIFFEST, by_length_alone, candidate_costs
 
 if TYPE_CHECKING:
     from ..model import Formation
@@ -71,6 +71,8 @@ class _Candidates:
 def _candidates(
     f: Formation, slot: int, options: LossOptions, prefer: Callable[[np.ndarray], np.ndarray] | None
 ) -> _Candidates:
+    if options.cost is None and prefer is None and by_length_alone(options.strategy):
+        return _shortest_candidates(f, slot, options.max_range)
     cand = f.framework.candidate_pairs(slot).astype(np.int64)  # by slots: see _try_order
     n_all = len(cand)
     costs, lengths = candidate_costs(f, cand, options.strategy, options.cost)
@@ -86,6 +88,17 @@ def _candidates(
     costs, lengths = _rows(order, costs, lengths)
     preferred = np.zeros(len(order), dtype=bool) if preferred is None else preferred[order]
     return _Candidates(cand[order], costs, lengths, preferred, n_all, n_preferred_all)
+
+
+def _shortest_candidates(f: Formation, slot: int, max_range: float | None) -> _Candidates:
+    """:func:`_candidates` of the default strategy, ordered by the core in one call: the
+    same lengths, bit for bit, in the same stable order."""
+    pairs, lengths = f.framework.candidates_by_length(slot, f.slot_positions)
+    n_all = len(lengths)
+    if max_range is not None:
+        keep = lengths <= max_range
+        pairs, lengths = pairs[keep], lengths[keep]
+    return _Candidates(pairs.astype(np.int64), lengths, lengths, np.zeros(len(lengths), dtype=bool), n_all, 0)
 
 
 def _try_order(costs: np.ndarray, lengths: np.ndarray, preferred: np.ndarray | None) -> np.ndarray:

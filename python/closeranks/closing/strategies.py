@@ -93,6 +93,11 @@ STRATEGIES: tuple[str, ...] = strategy_names()
 _BUILT_IN = (_shortest, _low_degree)
 
 
+def by_length_alone(name: str) -> bool:
+    """Does strategy ``name`` (as registered now) order candidates by length alone?"""
+    return _strategies.get(name) is _shortest
+
+
 def candidate_costs(
     f: Formation, cand: np.ndarray, strategy_name: str, cost: Callable[[Formation, Any, Any], float] | None
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -381,6 +381,35 @@ impl Framework {
         }
         Ok(out)
     }
+
+    /// [`candidate_pairs`](Self::candidate_pairs) of `v` with their lengths at
+    /// `positions` (`dim` per slot), shortest first (a stable sort: ties stay in the
+    /// order of the pairs). A length is the square root of the sum of the squared
+    /// coordinate differences in coordinate order, as NumPy computes it for two or three
+    /// coordinates, so the order is the one the Python layer would sort.
+    pub fn candidates_by_length(
+        &self,
+        v: u32,
+        positions: &[f64],
+    ) -> Result<Vec<((u32, u32), f64)>> {
+        let pairs = self.candidate_pairs(v)?;
+        let d = self.dim;
+        let at = |x: u32, c: usize| positions.get(x as usize * d + c).copied();
+        let mut rows = Vec::with_capacity(pairs.len());
+        for &(a, b) in &pairs {
+            let mut sum = 0.0;
+            for c in 0..d {
+                let (pa, pb) = at(a, c).zip(at(b, c)).ok_or_else(|| {
+                    CoreError::Invalid(format!("no position for slot {}", a.max(b)))
+                })?;
+                let diff = pa - pb;
+                sum += diff * diff;
+            }
+            rows.push(((a, b), sum.sqrt()));
+        }
+        rows.sort_by(|x, y| x.1.total_cmp(&y.1));
+        Ok(rows)
+    }
 }
 
 /// The first pair (in input order) that repeats an earlier one, as an error.
