@@ -667,3 +667,56 @@ def test_huge_coordinates_refused_everywhere(make: str) -> None:
         "rigidity_margin": lambda: cr.rigidity_margin(np.array([big, (0, 0)]), [[0, 1]]),
     }
     refused(calls[make], "3e+200")
+
+
+@pytest.mark.parametrize("alias", [True, False, 1.0, 4.0, np.float64(2.0), np.True_])
+def test_an_id_of_another_type_names_no_vehicle(alias):
+    # True == 1 and 1.0 == 1 as dict keys: a lookup must not alias vehicle 1.
+    f = cr.henneberg(8, dim=2, seed=1)
+    before = state(f)
+    assert alias not in f
+    for call in (f.lose, f.remove_vehicle, f.neighbours, f.degree):
+        with pytest.raises(cr.UnknownVehicleError):
+            call(alias)
+    with pytest.raises(cr.FormationError):
+        f.add_link(0, alias)
+    assert state(f) == before
+
+
+@pytest.mark.parametrize("value", [None, 1j, "x", np.array([1.0, 2.0]), object()])
+@pytest.mark.parametrize("operation", ["lose", "augment", "lose_link"])
+def test_a_cost_that_is_no_number_is_refused(value, operation):
+    f = cr.henneberg(8, dim=2, seed=1)
+    if operation == "augment":
+        f.remove_link(*f.links[0])
+    before = state(f)
+    calls = {
+        "lose": lambda: f.lose(3, cost=lambda g, a, b: value),
+        "augment": lambda: f.augment(cost=lambda g, a, b: value),
+        "lose_link": lambda: f.lose_link(*f.links[0], cost=lambda g, a, b: value),
+    }
+    with pytest.raises(cr.FormationError, match="not a number"):
+        calls[operation]()
+    assert state(f) == before
+
+
+def test_merge_and_lose_link_refuse_what_is_no_formation_or_pair_list():
+    f = cr.henneberg(8, dim=2, seed=1)
+    before = state(f)
+    for call in (
+        lambda: f.merge(5),
+        lambda: f.merge([1, 2]),
+        lambda: cr.merge([f, "x"]),
+        lambda: cr.merge(5),
+        lambda: f.lose_link(*f.links[0], candidates=5),
+    ):
+        with pytest.raises(cr.FormationError):
+            call()
+    assert state(f) == before
+
+
+def test_contraction_of_a_vehicle_without_links_is_refused_cleanly():
+    f = cr.Formation({"solo": (0.0, 0.0)}, [])
+    with pytest.raises(cr.FormationError, match="no links"):
+        f.lose("solo", strategy="contraction")
+    assert f.vehicles == ["solo"]

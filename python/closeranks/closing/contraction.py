@@ -110,7 +110,8 @@ def lose_contraction(
     Raises
     ------
     FormationError
-        ``takeover`` is not a former neighbour of ``vid``, or ``at_positions`` was asked.
+        ``takeover`` is not a former neighbour of ``vid``, ``vid`` has no links, or
+        ``at_positions`` was asked.
     NotRigidError
         The formation is not rigid.
     RepairError
@@ -123,6 +124,8 @@ def lose_contraction(
     f.require_rigid(f"closing ranks after losing {vid!r}")
     fw = f.framework
     nbrs = fw.neighbors(slot).astype(np.int64)
+    if not len(nbrs):
+        raise FormationError(f"vehicle {vid!r} has no links: no neighbour can take over; the default strategy loses it")
     if takeover is not None:
         u = f.slot(takeover)
         if u not in set(nbrs.tolist()):

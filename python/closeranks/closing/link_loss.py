@@ -39,6 +39,8 @@ __all__ = ["lose_link", "slot_pairs"]
 def slot_pairs(f: Formation, pairs: Iterable[tuple[Hashable, Hashable]], what: str = "candidates") -> np.ndarray:
     """Slot pairs of id pairs (unknown ids: UnknownVehicleError; self pairs:
     InvalidLinkError)."""
+    if isinstance(pairs, (str, bytes)) or not isinstance(pairs, Iterable):
+        raise FormationError(f"{what} must be a list of vehicle id pairs, got {pairs!r}")
     out = []
     for i, pair in enumerate(pairs):
         try:

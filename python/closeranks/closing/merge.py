@@ -25,9 +25,9 @@ it was.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -53,6 +53,17 @@ class _Union:
     kept: np.ndarray  # every link, on slots
     others: list[tuple[list[Hashable], np.ndarray, np.ndarray]]  # ids, positions, links (slots)
     n_slots: int
+
+
+def _formations(items: Any, what: str) -> list[Formation]:
+    """``items`` as a list of formations, or a FormationError naming the first other."""
+    if isinstance(items, (str, bytes)) or not isinstance(items, Iterable):
+        raise FormationError(f"{what} must be a sequence of formations, got {items!r}")
+    out = list(items)
+    bad = next((g for g in out if not isinstance(g, Formation)), None)
+    if bad is not None:
+        raise FormationError(f"{what} must be formations, got a {type(bad).__name__}: {bad!r}")
+    return out
 
 
 def _union(f: Formation, others: Sequence[Formation]) -> _Union:
@@ -174,7 +185,7 @@ def merge_into(
     """Join ``others`` into ``f`` with the fewest and cheapest links between them; the
     others are unchanged. See :meth:`Formation.merge`."""
     options = loss_options(strategy, max_range, cost)
-    others = list(others)
+    others = _formations(others, "the formations to merge")
     if not others:
         raise FormationError("merge needs at least one formation to join")
     u = _union(f, others)
@@ -277,7 +288,7 @@ def merge(
     >>> len(res.added), res.formation.n_vehicles, res.formation.is_isostatic()
     (6, 18, True)
     """
-    formations = list(formations)
+    formations = _formations(formations, "merge's formations")
     if len(formations) < 2:
         raise FormationError(f"merge needs two or more formations, got {len(formations)}")
     base = formations[0].copy()
@@ -295,7 +306,7 @@ def _formation_merge(
     *,
     cost: Callable[[Formation, Any, Any], float] | None = None,
 ) -> Change:
-    others: list[Formation] = list(other) if isinstance(other, (list, tuple)) else [cast(Formation, other)]
+    others = other if isinstance(other, (list, tuple)) else [other]
     return merge_into(f, others, max_range, strategy, cost=cost)
 
 

@@ -93,6 +93,14 @@ STRATEGIES: tuple[str, ...] = strategy_names()
 _BUILT_IN = (_shortest, _low_degree)
 
 
+def _number(value: Any, a: Any, b: Any) -> float:
+    """A cost function's value as a float, or a FormationError naming the pair."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise FormationError(f"the cost function returned {value!r} for ({a!r}, {b!r}), not a number") from None
+
+
 def by_length_alone(name: str) -> bool:
     """Does strategy ``name`` (as registered now) order candidates by length alone?"""
     return _strategies.get(name) is _shortest
@@ -115,7 +123,7 @@ def candidate_costs(
             return fn(f, cand, lengths), lengths
         costs = np.asarray(fn(f, cand, lengths), dtype=np.float64)
     else:
-        costs = np.array([float(cost(f, a, b)) for a, b in f.links_at(cand.tolist())], dtype=np.float64)
+        costs = np.array([_number(cost(f, a, b), a, b) for a, b in f.links_at(cand.tolist())], dtype=np.float64)
     if costs.shape != lengths.shape:
         raise FormationError(f"the cost of {len(lengths)} candidate links has shape {costs.shape}")
     if costs.size and not np.isfinite(costs).all():

@@ -43,9 +43,15 @@ FILE_ERRORS = Refusals(FormationFileError, FormationFileError, FormationFileErro
 MEMORY_ERRORS = Refusals(FormationError, UnknownVehicleError, InvalidLinkError)
 
 
+def is_id(value: object) -> bool:
+    """Is ``value`` of a vehicle id's type (int or str, not bool)? A lookup by any other
+    value finds nothing: ``True`` and ``1.0`` would otherwise name vehicle ``1``."""
+    return isinstance(value, (int, str, np.integer)) and not isinstance(value, bool)
+
+
 def check_id(value: object, where: str, errors: Refusals = FILE_ERRORS) -> Hashable:
     """Return ``value`` if it is a valid vehicle id (int or str, not bool), else raise."""
-    if isinstance(value, bool) or not isinstance(value, (int, str, np.integer)):
+    if not is_id(value):
         raise errors.malformed(
             f"{where}: vehicle id {value!r} is a {type(value).__name__}; ids are integers or strings"
         )
@@ -104,7 +110,7 @@ def _pairs_via_dict(pairs: Sequence[Any], index: dict[Hashable, int], where: str
         a, b = pair
         for end in (a, b):
             # 1.0 == 1 and True == 1 as dict keys: refuse such ends by type, not by lookup
-            if isinstance(end, bool) or not isinstance(end, (int, str, np.integer)):
+            if not is_id(end):
                 raise errors.malformed(
                     f"{where}[{i}]: link {list(pair)!r} names vehicle {end!r}, a {type(end).__name__}; ids are integers or strings"
                 )

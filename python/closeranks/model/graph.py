@@ -14,7 +14,7 @@ from collections.abc import Iterable, Iterator, Sequence
 import numpy as np
 
 from ..errors import FormationError, InvalidLinkError, InvalidStepError
-from ..io.checks import MEMORY_ERRORS, check_id, links_to_index
+from ..io.checks import MEMORY_ERRORS, check_id, is_id, links_to_index
 from . import registry
 from .kinds import PLAIN
 from .state import FormationState, PositionsView, VehicleId
@@ -47,10 +47,7 @@ class FormationGraph(FormationState):
         return self._fw.n_vertices
 
     def __contains__(self, vid: object) -> bool:
-        try:
-            return vid in self._slot
-        except TypeError:
-            return False
+        return is_id(vid) and vid in self._slot
 
     def __iter__(self) -> Iterator[VehicleId]:
         return iter(self.vehicles)

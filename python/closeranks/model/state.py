@@ -40,7 +40,7 @@ import numpy as np
 
 from .. import _core
 from ..errors import FormationError, InvalidLinkError, NotRigidError, UnknownVehicleError
-from ..io.checks import MEMORY_ERRORS, Refusals, check_id, check_pairs
+from ..io.checks import MEMORY_ERRORS, Refusals, check_id, check_pairs, is_id
 from ..validation import check_coordinates, real_array
 from .coords import as_positions
 
@@ -281,10 +281,10 @@ class FormationState:
         UnknownVehicleError
             If ``vid`` is not in the formation.
         """
-        try:
-            return self._slot[vid]
-        except (KeyError, TypeError):
-            raise UnknownVehicleError(f"vehicle {vid!r} is not in the formation") from None
+        slot = self._slot.get(vid) if is_id(vid) else None
+        if slot is None:
+            raise UnknownVehicleError(f"vehicle {vid!r} is not in the formation")
+        return slot
 
     def id_at(self, slot: int) -> VehicleId | None:
         """Internal API: the vehicle in ``slot`` (None for a dead slot)."""
