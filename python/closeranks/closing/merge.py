@@ -306,7 +306,7 @@ def _formation_merge(
     *,
     cost: Callable[[Formation, Any, Any], float] | None = None,
 ) -> Change:
-    others = other if isinstance(other, (list, tuple)) else [other]
+    others: Any = other if isinstance(other, (list, tuple)) else [other]  # checked by merge_into
     return merge_into(f, others, max_range, strategy, cost=cost)
 
 
