@@ -323,6 +323,15 @@ impl PebbleGame {
         self.n_independent
     }
 
+    /// Free pebbles on `v` (0 for a dead or unknown vertex).
+    pub fn free_pebbles_on(&self, v: u32) -> u8 {
+        if self.pebbles.is_alive(v) {
+            self.pebbles.free(v)
+        } else {
+            0
+        }
+    }
+
     /// Total free pebbles over live vertices (`2 n - rank`).
     pub fn free_pebbles(&self) -> usize {
         self.total_free

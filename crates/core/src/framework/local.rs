@@ -135,8 +135,9 @@ impl IndependenceOracle for BallOracle<'_> {
 
 impl Framework {
     /// The greedy's verdict on the loss of `v` from a piece of the ball around it,
-    /// without changing anything; `None` if the formation is not isostatic or `v` and
-    /// its neighbours lie in no rigid component of the ball.
+    /// without changing anything; `None` if the formation is not isostatic, a vertex of
+    /// the ball holds a free pebble, or `v` and its neighbours lie in no rigid component
+    /// of the ball.
     pub(super) fn decide_in_piece(
         &self,
         v: u32,
@@ -152,6 +153,15 @@ impl Framework {
             return Ok(None);
         }
         let mut ball = Ball::around(self, v);
+        // A free pebble this near (as after a loss next door) makes the whole game's
+        // searches short, and keeps the three of the rigid motions near the losses.
+        if self
+            .pebble
+            .as_ref()
+            .is_some_and(|pg| pg.holds_free(&ball.slots))
+        {
+            return Ok(None);
+        }
         let mut game = ball.game()?;
         // v is slot 0 of the ball, its neighbours 1..=degree.
         let piece = game.component_of(&ball, 0, 1)?;

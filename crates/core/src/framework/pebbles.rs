@@ -106,6 +106,13 @@ impl Pebbles {
         self.game.insert_within(a, b, &inside)
     }
 
+    /// Does any of the `slots` hold a free pebble?
+    pub(super) fn holds_free(&self, slots: &[u32]) -> bool {
+        slots
+            .iter()
+            .any(|&s| self.g(s).is_ok_and(|a| self.game.free_pebbles_on(a) > 0))
+    }
+
     /// Is the game isostatic: every edge independent, on `rigid_rank` of them?
     pub(super) fn is_isostatic(&self, rigid_rank: usize) -> bool {
         self.game.rank() == rigid_rank && self.game.n_edges() == rigid_rank
