@@ -9,7 +9,10 @@ test_faults.py; the library side in test_hostile_library.py.
 
 from __future__ import annotations
 
+import json
 import os
+import stat
+import threading
 import time
 from pathlib import Path
 
@@ -52,6 +55,48 @@ def test_plot_default_output_never_overwrites_the_input(tmp_path: Path) -> None:
     assert_refused(cli("plot", src), "form.png")
     assert snapshot(tmp_path) == before
     cr.Formation.load(src)
+
+
+def test_lose_in_place_is_the_one_update_of_an_input(formation_file: Path) -> None:
+    """`closeranks lose FILE -o FILE` (docs/guide.md): the file becomes the repaired
+    formation, written atomically; other commands still refuse their input."""
+    code, _, err = cli("lose", formation_file, "--vehicle", "1", "-o", formation_file)
+    assert code == 0, err
+    assert cr.Formation.load(formation_file).n_vehicles == 11
+    before = formation_file.read_bytes()
+    code, _, err = cli("lose-link", formation_file, "0", "2", "-o", formation_file)
+    assert code == 2 and err.startswith("closeranks: error:") and "input file" in err
+    assert formation_file.read_bytes() == before
+
+
+def _special_files(folder: Path) -> list[Path]:
+    fifo = folder / "fifo"
+    os.mkfifo(fifo)
+    made = [fifo]
+    if os.geteuid() == 0:  # a character device (as /dev/null is) needs root to make
+        os.mknod(folder / "null", 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+        made.append(folder / "null")
+    return made
+
+
+def test_an_output_that_is_a_device_or_a_pipe_is_written_into_not_replaced(
+    formation_file: Path, tmp_path: Path
+) -> None:
+    """A rename over `-o /dev/null` would put a regular file in the device's place."""
+    for target in _special_files(tmp_path):
+        kind = stat.S_IFMT(target.stat().st_mode)
+        received: list[bytes] = []
+        reader = None
+        if stat.S_ISFIFO(kind):
+            reader = threading.Thread(target=lambda t=target, r=received: r.append(t.read_bytes()), daemon=True)
+            reader.start()
+        code, _, err = cli("lose", formation_file, "--vehicle", "1", "-o", target)
+        if reader is not None:
+            reader.join(timeout=10)
+            assert received, f"nothing came through {target.name}"
+            assert cr.Formation.from_dict(json.loads(received[0])).n_vehicles == 11
+        assert code == 0, err
+        assert stat.S_IFMT(target.stat().st_mode) == kind, f"{target.name} was replaced"
 
 
 @pytest.mark.parametrize("which", ["file", "before", "hardlink", "symlink"])

@@ -49,7 +49,7 @@ def not_an_input(output: str | None, inputs: Sequence[str]) -> None:
         return
     for path in inputs:
         if os.path.exists(output) and os.path.samefile(output, path):
-            raise UsageError(f"the output {output} is an input file: choose another name")
+            raise UsageError(f"closeranks: error: the output {output} is an input file: choose another name")
 
 
 def _strategy_args(c: argparse.ArgumentParser, extra: Sequence[str] = ()) -> None:
@@ -115,7 +115,7 @@ def finish_output(args: argparse.Namespace, f: Formation, payload: dict[str, Any
 
 
 def cmd_lose(args: argparse.Namespace) -> int:
-    not_an_input(args.output, [args.file])
+    # `lose FILE -o FILE` is the one in-place update (atomic: the writer renames).
     f = load_formation(args, args.file)
     ids = [vehicle_id(f, raw) for raw in args.vehicle]
     if len(set(ids)) != len(ids):

@@ -5,7 +5,8 @@ A file is first written under a temporary name inside a new private folder (made
 the name the writer opens) in the target's own folder, flushed to disk, given the
 permissions ``open()`` would give, then renamed over the target. A failure at any point
 (an error, a full disk, Ctrl-C) removes the temporary folder, so the target is either
-the old file or the whole new one, never half of it. Errors name the path asked for,
+the old file or the whole new one, never half of it. A target that is a device, a pipe
+or a socket (``-o /dev/null``) is written into directly: it holds no file to keep. Errors name the path asked for,
 never the temporary one.
 
 Several files that belong together (the outputs of ``closeranks simulate``) are written
@@ -24,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -44,6 +46,18 @@ def _folder(target: Path) -> Path:
     if not folder.is_dir():
         raise FormationFileError(f"{target}: folder {folder} does not exist")
     return folder
+
+
+def _is_special(target: Path) -> bool:
+    """Is ``target`` (or what a link there points to) an existing file that is neither
+    a regular file nor a folder: a device (``/dev/null``), a pipe, a socket? Such a
+    target is written into, never replaced: a rename over it would put a regular file
+    in the place of the device."""
+    try:
+        mode = target.stat().st_mode
+    except (OSError, ValueError):
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
 
 
 def _file_mode(target: Path) -> int:
@@ -109,6 +123,9 @@ def replacing(path: PathLike) -> Iterator[str]:
         From the file system, naming ``path`` (not the temporary name).
     """
     target = Path(path)
+    if _is_special(target):
+        yield str(target)
+        return
     folder = _folder(target)
     private = _private_folder(target, folder)
     tmp = os.path.join(private, target.name)
@@ -161,6 +178,8 @@ class Staging:
         e.g. through :func:`replacing`); it is renamed over ``target`` when the whole
         batch succeeded."""
         target = Path(target)
+        if _is_special(target):
+            return str(target)
         folder = _folder(target)
         key = os.path.abspath(folder)
         if key not in self._folders:
