@@ -4,10 +4,13 @@ chooses differently and keeps the margin positive."""
 
 import json
 
+import numpy as np
 import pytest
 
 import closeranks as cr
 from closeranks.cli import main
+from closeranks.rigidity import margin as margin_module
+from closeranks.rigidity.matrix import rigidity_matrix
 
 
 def collinear_2d():
@@ -82,6 +85,77 @@ def test_flexible_at_positions_although_generically_rigid():
     f.positions[1] = (1, 0.01)
     m2 = f.rigidity_margin()
     assert m2.rigid and 0 < m2.margin < 0.05
+
+
+def _collinear(n):
+    # A default formation flattened onto the x axis: about n flexes and n self-stresses,
+    # more of both than the sparse path counts one by one.
+    f = cr.henneberg(n, dim=2, seed=1)
+    return cr.Formation({v: (p[0], 0.0) for v, p in f.positions.items()}, f.links)
+
+
+def test_is_rigid_at_positions_answers_when_the_rank_is_not_counted(monkeypatch):
+    # is_rigid(at_positions=True) raised the sparse path's "rank not computed" instead of
+    # answering False. The limits are lowered so that 300 columns take the paths of large
+    # formations (the 600-vehicle case of tests/test_cli.py takes them as they are).
+    g = _collinear(150)
+    _, pos, links = g.to_arrays()
+    s = np.linalg.svd(rigidity_matrix(pos - pos.mean(axis=0), links).toarray(), compute_uv=False)
+    monkeypatch.setattr(margin_module, "DENSE_COLUMNS", 100)
+    # Up to DENSE_RESCUE_COLUMNS a dense SVD counts the rank: exact, as numpy's (the oracle).
+    exact = g.rigidity_margin()
+    assert exact.method == "dense" and exact.rank_exact and not exact.rigid and exact.margin == 0.0
+    assert exact.rank == int(np.count_nonzero(s > exact.tolerance))
+    monkeypatch.setattr(margin_module, "DENSE_RESCUE_COLUMNS", 100)
+    assert g.is_rigid(at_positions=True) is False
+    bound = g.rigidity_margin()  # the rank is an upper bound of numpy's, and says "not rigid"
+    assert bound.method == "sparse" and not bound.rank_exact and not bound.rigid and bound.margin == 0.0
+    assert exact.rank <= bound.rank < bound.expected_rank
+    # The array function keeps its documented refusal (a FormationError).
+    with pytest.raises(cr.FormationError, match="self-stresses"):
+        margin_module.rigidity_margin(pos, links)
+
+
+def _near_degenerate_3d():
+    # Vehicle 2 is 3e-9 off the plane x = 0.75 of vehicles 0, 1, 4 and 6: after losing
+    # vehicle 3, the sets that each order accepts at the positions are each one link
+    # short, and their union is not independent there.
+    pos = {
+        0: [0.75, 0.25, 0.5],
+        1: [0.75, 0.5, 0.25],
+        2: [0.7499999972145652, 0.5000000021118501, 0.37499999955246144],
+        3: [0.25, 0.25, 0.25],
+        4: [0.75, 0.75, 0.25],
+        5: [1.0, 0.5, 0.5],
+        6: [0.75, 0.25, 0.25],
+    }
+    links = [(0, 1), (0, 2), (0, 3), (0, 4), (0, 5), (0, 6), (1, 2), (1, 3), (2, 3)]
+    links += [(2, 4), (2, 5), (3, 4), (3, 6), (4, 5), (4, 6)]
+    return cr.Formation(pos, links)
+
+
+def test_stiffest_refuses_where_shortest_does_near_degenerate_3d():
+    # "stiffest" offered the exact core its set and then the given order's, each accepted
+    # at the positions but one link short; the core completed them generically, a repair
+    # flexible where it stands. Oracle: numpy's SVD of the survivors' rigidity matrix with
+    # the two links it added, (1, 4) and (2, 6): rank 11 of 12.
+    f = _near_degenerate_3d()
+    assert f.is_rigid(at_positions=True)
+    survivors = f.copy()
+    survivors.remove_vehicle(3)
+    _, pos, links = survivors.to_arrays()
+    ids = list(survivors.vehicles)
+    both = np.vstack([links, [[ids.index(1), ids.index(4)], [ids.index(2), ids.index(6)]]])
+    s = np.linalg.svd(rigidity_matrix(pos, both).toarray(), compute_uv=False)
+    assert np.count_nonzero(s > max(both.shape[0], s.size) * np.finfo(float).eps * s[0]) == 11
+    with pytest.raises(cr.RepairError) as shortest:
+        f.copy().lose(3, at_positions=True)
+    g = f.copy()
+    before = ({frozenset(e) for e in g.links}, {v: tuple(p) for v, p in g.positions.items()})
+    with pytest.raises(cr.RepairError) as stiffest:
+        g.lose(3, strategy="stiffest", at_positions=True)
+    assert stiffest.value.missing == shortest.value.missing == 1
+    assert ({frozenset(e) for e in g.links}, {v: tuple(p) for v, p in g.positions.items()}) == before
 
 
 def test_cli_at_positions(tmp_path, capsys):

@@ -87,6 +87,22 @@ def test_require_exit_status(tmp_path):
     assert run("check", str(p), "--require", "isostatic")[0] == 1
 
 
+def test_require_inf_rigid_of_a_degenerate_formation_exits_1(tmp_path):
+    # A valid file that is not infinitesimally rigid (flattened onto a line: more flexes and
+    # self-stresses than the sparse path counts) exited 2, the sparse path's refusal; it
+    # lacks the property, so 1, with the normal report. Oracle for "not rigid": numpy's
+    # SVD of R (tests/test_at_positions.py compares the ranks).
+    f = cr.henneberg(600, dim=2, seed=1)
+    g = cr.Formation({v: (p[0], 0.0) for v, p in f.positions.items()}, f.links)
+    p = tmp_path / "flat.json"
+    g.save(p)
+    code, stdout, stderr = run("check", str(p), "--require", "inf-rigid")
+    assert (code, stderr) == (1, "") and "NOT infinitesimally rigid" in stdout
+    code, stdout, _ = run("check", str(p), "--at-positions", "--json")
+    rep = json.loads(stdout)["at_positions"]
+    assert code == 0 and rep["rigid"] is False and rep["margin"] == 0.0
+
+
 def assert_usage_error(code, stdout, stderr, fragment):
     assert code == 2
     lines = stderr.strip().splitlines()

@@ -96,6 +96,35 @@ def _flattened(n, dim, seed, off=1e-15):
     return pos, links
 
 
+def test_sparse_path_on_grid_positions_agrees_with_svd():
+    # sigma_max was found by Lanczos started from all ones, a translation: on positions on
+    # a grid R @ 1 is exactly 0 and ARPACK stopped with "starting vector is zero". Oracle:
+    # numpy's SVD of R, whose expected_rank-th value is the margin.
+    two = rigidity_margin([[0, 0], [1, 0]], [[0, 1]], method="sparse")
+    assert two.rigid and two.margin == pytest.approx(np.sqrt(2.0), rel=1e-9)
+    pos, links = _arrays(cr.henneberg(120, seed=1))
+    pos = np.round(pos * 64) / 64
+    s = np.linalg.svd(rigidity_matrix(pos, links).toarray(), compute_uv=False)
+    res = rigidity_margin(pos, links, method="sparse")
+    assert res.method == "sparse" and res.rigid and res.rank == int(np.count_nonzero(s > res.tolerance))
+    assert res.margin == pytest.approx(s[res.expected_rank - 1], rel=1e-9)
+    assert res.sigma_max == pytest.approx(s[0], rel=1e-8)
+
+
+@pytest.mark.slow
+def test_default_path_on_a_coarse_grid_agrees_with_svd():
+    # The default path of 1040 columns (sparse) on positions rounded to 1/8: many vehicles
+    # coincide, more than 64 flexes and self-stresses; a dense SVD counts them. Oracle: numpy.
+    f = cr.henneberg(520, dim=2, seed=1)
+    g = cr.Formation({v: np.round(np.asarray(p) * 8) / 8 for v, p in f.positions.items()}, f.links)
+    pos, links = _arrays(g)
+    s = np.linalg.svd(rigidity_matrix(pos - pos.mean(axis=0), links).toarray(), compute_uv=False)
+    res = g.rigidity_margin()
+    assert res.rank_exact and res.rank == int(np.count_nonzero(s > res.tolerance)) < res.expected_rank
+    assert not res.rigid and res.margin == 0.0 and s[res.expected_rank - 1] <= res.tolerance
+    assert not g.is_rigid(at_positions=True)
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_a_flex_found_by_the_pinned_path(dim, monkeypatch):
     pos, links = _flattened(300 if dim == 2 else 200, dim, 4)

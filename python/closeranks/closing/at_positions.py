@@ -74,8 +74,11 @@ class RepairAtPositions:
     tolerance : float
         The relative independence tolerance that was used.
     alternative : tuple of int
-        With ``stiffest``: the selection of the other choice (the given order's or the
-        pivoted one), which a caller may fall back on; else empty.
+        With ``stiffest``: the links of the other choice (the given order's or the
+        pivoted one) that the same test (``tolerance``) accepts after ``selected``,
+        up to ``deficiency`` links in all, which a caller may add; else empty. Empty
+        too when ``selected`` is complete: the union of two independent sets need
+        not be independent at the positions.
     """
 
     selected: tuple[int, ...]
@@ -242,6 +245,10 @@ def greedy_repair_at_positions(
         reverse=True,
     )
     after, (selected, refused, distances) = results[0]
+    # The other choice only as far as the same rank test accepts it next to this one: the
+    # two sets are each independent at the positions, their union need not be (the exact
+    # core, offered both, would complete a short set generically, not here).
+    alternative = _extend(W, lengths, selected, results[1][1][0], deficiency, rtol) if len(results) > 1 else []
     return RepairAtPositions(
         selected=tuple(selected),
         deficiency=int(deficiency),
@@ -251,7 +258,7 @@ def greedy_repair_at_positions(
         refused=tuple(refused),
         distances=tuple(distances),
         tolerance=rtol,
-        alternative=tuple(results[1][1][0]) if len(results) > 1 else (),
+        alternative=tuple(alternative),
     )
 
 
@@ -414,6 +421,30 @@ def _greedy_rows(
     return selected, refused, distances
 
 
+def _extend(
+    W: np.ndarray, lengths: np.ndarray, selected: list[int], others: list[int], deficiency: int, rtol: float
+) -> list[int]:
+    """Those of ``others`` (in their order) that the test of :func:`_greedy_rows` accepts
+    after every row of ``selected``, until ``deficiency`` rows are taken in all."""
+    acc = np.zeros((W.shape[1], 0))
+    taken: list[int] = []
+    chosen = set(selected)
+    for i in [*selected, *(j for j in others if j not in chosen)]:
+        if len(selected) + len(taken) >= deficiency and i not in chosen:
+            break
+        w = W[i]
+        for _ in range(2):  # Gram-Schmidt twice: orthogonal to working precision
+            w = w - acc @ (acc.T @ w)
+        dist = float(np.linalg.norm(w))
+        if i not in chosen and not (lengths[i] > 0 and dist > rtol):
+            continue
+        if dist > 0:
+            acc = np.hstack([acc, (w / dist)[:, None]])
+        if i not in chosen:
+            taken.append(i)
+    return taken
+
+
 def _margin_after(loss: _Loss, selected: list[int]) -> MarginResult:
     """The margin of the survivors with the kept links and the ``selected`` candidates."""
     new_links = np.vstack([loss.kept, loss.cand[selected]]) if selected else loss.kept
@@ -483,14 +514,14 @@ def choose_at_positions(
     )
     sel = np.asarray(result.selected, dtype=np.int64)
     if stiffest:
-        # The chosen set first, then the other one (both accepted at the positions): the
-        # exact core falls back on it should rounding have misjudged a nearly degenerate case.
-        other = [i for i in result.alternative if i not in set(result.selected)]
-        short = result.deficiency - len(sel)
+        # The chosen set first, then what the other one adds to it at the positions (the
+        # same rank test: the exact core only checks generic independence).
+        other = list(result.alternative)
+        short = result.deficiency - len(sel) - len(other)
         return (
             np.concatenate([np.sort(sel), other]).astype(np.int64),
             result.margin_before,
-            len(cand) - len(sel) if short else 0,
+            len(cand) - len(sel) - len(other) if short else 0,
         )
     refused = int(sel.max()) + 1 - len(sel) if sel.size else len(cand)
     return sel, result.margin_before, refused

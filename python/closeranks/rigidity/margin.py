@@ -90,11 +90,16 @@ __all__ = [
     "formation_margin",
     "margin_verdict",
     "DENSE_COLUMNS",
+    "DENSE_RESCUE_COLUMNS",
 ]
 
 #: Dense SVD up to this many columns (``d n``): under a second on two cores; above it
 #: the sparse path is faster and as accurate.
 DENSE_COLUMNS = 1000
+#: With ``method="auto"``, a rank the sparse path cannot count (more than 64 flexes and
+#: more than 64 self-stresses) is counted by a dense SVD up to this many columns (a few
+#: seconds: about 3.4 times the cost at :data:`DENSE_COLUMNS`, the SVD being cubic).
+DENSE_RESCUE_COLUMNS = 1500
 # Most flexes (or self-stresses) counted one by one in the sparse path.
 _MAX_NULL = 64
 
@@ -128,8 +133,10 @@ class MarginResult:
         values below about ``3e-7 sigma_max`` (so close to degenerate in so many
         places that they cannot all be resolved cheaply), or an isostatic one of more
         than 50,000 columns with a flex (the fast path counts the flexes it found, not
-        all). Then ``rank`` is an upper bound (every null direction found is certain,
-        some may be missed) and ``margin``, if not 0, an upper bound of the true margin.
+        all), or (``Formation.rigidity_margin`` only) one with more than 64 flexes
+        *and* more than 64 self-stresses above :data:`DENSE_RESCUE_COLUMNS` columns.
+        Then ``rank`` is an upper bound (every null direction found is certain, some
+        may be missed) and ``margin``, if not 0, an upper bound of the true margin.
     """
 
     margin: float
@@ -234,18 +241,29 @@ def _dense_numbers(R: sp.csr_array, expected: int, tol: float | None) -> _Number
     return _Numbers(margin, rank, smax, tl)
 
 
-def _count_stresses(R: sp.csr_array, smax: float, tl: float) -> tuple[int, bool]:
+class _Uncounted(FormationError):
+    """The sparse path's refusal to count a rank; ``numbers`` holds an upper bound of
+    it (every null direction found is certain), margin 0 and ``exact`` False."""
+
+    def __init__(self, message: str, numbers: _Numbers) -> None:
+        super().__init__(message)
+        self.numbers = numbers
+
+
+def _count_stresses(R: sp.csr_array, smax: float, tl: float, flexes: int) -> tuple[int, bool]:
     """Rank as ``m - self-stresses`` (null vectors of R^T), for frameworks with more
-    flexes than are worth counting; and whether the count is exact."""
+    flexes than are worth counting (``flexes`` of them found); and whether the count is
+    exact. Raises :class:`_Uncounted` when the self-stresses are too many as well."""
     m, N = R.shape
     sig_l, status_l = smallest_singular(R.T.tocsr(), np.zeros((m, 0)), smax, tl, _MAX_NULL)
     nulls_l = int(np.count_nonzero(sig_l <= tl))
     if status_l != COMPLETE and nulls_l == sig_l.size:
-        raise FormationError(
+        raise _Uncounted(
             f"the framework has more than {_MAX_NULL} independent flexes and more "
             f"than {_MAX_NULL} self-stresses at these positions: it is not "
             "infinitesimally rigid, and its numerical rank is not computed at this "
-            f"size (d n = {N})"
+            f"size (d n = {N})",
+            _Numbers(0.0, min(N - flexes, m - nulls_l), smax, tl, False),
         )
     return m - nulls_l, status_l == COMPLETE
 
@@ -339,7 +357,8 @@ def _sparse_numbers(
             rank = free - nulls
             exact = status == COMPLETE
     if rank < 0:
-        rank, exact = _count_stresses(R, smax, tl)
+        # T's columns are flexes too (trivial ones), as certain as the ones found.
+        rank, exact = _count_stresses(R, smax, tl, T.shape[1] + int(np.count_nonzero(sig <= tl)))
         sig = np.zeros(0)
     rigid = rank >= expected
     if expected == 0:
@@ -357,8 +376,14 @@ def _margin_impl(
     tol: float | None,
     method: str,
     need_rank: bool,
+    uncounted: Literal["raise", "bound"] = "raise",
 ) -> MarginResult | None:
-    """The margin computation; with need_rank False it may return None for "not rigid"."""
+    """The margin computation; with need_rank False it may return None for "not rigid".
+
+    ``uncounted`` says what to do with a rank the sparse path cannot count (too many
+    flexes and self-stresses): raise its FormationError, or return the upper bound
+    with ``rank_exact`` False (the framework is certainly not rigid).
+    """
     p = as_positions(positions)
     n, d = p.shape
     e = as_pairs(links, n, "links")
@@ -377,7 +402,18 @@ def _margin_impl(
     pc = p - p.mean(axis=0) if n else p
     R = rigidity_matrix(pc, e)
     dense = method == "dense" or (method == "auto" and N <= DENSE_COLUMNS)
-    found = _dense_numbers(R, expected, tol) if dense else _sparse_numbers(R, pc, e, expected, t, tol, need_rank)
+    try:
+        found = _dense_numbers(R, expected, tol) if dense else _sparse_numbers(R, pc, e, expected, t, tol, need_rank)
+    except _Uncounted as refusal:
+        # Too many flexes and self-stresses to count one by one. With "auto", a dense
+        # SVD still counts them at a few seconds' cost; larger, a caller that accepts
+        # a bound gets the certain answer "not rigid" with the rank bounded.
+        if method == "auto" and N <= DENSE_RESCUE_COLUMNS:
+            dense, found = True, _dense_numbers(R, expected, tol)
+        elif uncounted == "bound":
+            found = refusal.numbers
+        else:
+            raise
     if found is None:
         return None
     margin, smax = found.margin, found.smax
@@ -431,7 +467,10 @@ def rigidity_margin(
         Malformed input; or, in the sparse path only, a framework with more than
         64 independent flexes *and* more than 64 self-stresses, whose rank is
         not counted (it is certainly not rigid: use
-        :func:`is_infinitesimally_rigid`).
+        :func:`is_infinitesimally_rigid`). With ``method="auto"`` a dense SVD
+        counts it instead up to :data:`DENSE_RESCUE_COLUMNS` columns;
+        ``Formation.rigidity_margin`` returns the rank's upper bound instead
+        (``rank_exact`` False).
 
     Notes
     -----
@@ -495,9 +534,17 @@ def is_infinitesimally_rigid(
 
 
 def formation_margin(f: Formation, *, tol: float | None = None) -> MarginResult:
-    """:func:`rigidity_margin` of a formation at its positions (``Formation.rigidity_margin``)."""
+    """:func:`rigidity_margin` of a formation at its positions (``Formation.rigidity_margin``,
+    behind ``is_rigid(at_positions=True)``, ``is_isostatic`` and ``check``).
+
+    A valid formation always gets an answer: where :func:`rigidity_margin` refuses to
+    count the rank (more than 64 flexes and more than 64 self-stresses, above
+    :data:`DENSE_RESCUE_COLUMNS` columns), the result says "not rigid", which is
+    certain, with ``margin`` 0, ``rank`` an upper bound and ``rank_exact`` False.
+    """
     _, pos, links = f.to_arrays()
-    return rigidity_margin(pos, links, tol=tol)
+    # need_rank=True always returns a result.
+    return cast(MarginResult, _margin_impl(pos, links, tol, "auto", need_rank=True, uncounted="bound"))
 
 
 registry.register_operation("rigidity_margin", formation_margin)

@@ -207,18 +207,46 @@ def smallest_singular(
 def largest_singular(R: sp.csr_array) -> float:
     """``sigma_max`` of a sparse ``R``: Lanczos on ``R^T R`` (relative accuracy ~1e-8).
 
+    The start vector is random (seeded by :data:`RANDOM_SEED`): a fixed one such as
+    all ones is a translation, in the kernel of ``R`` exactly when the products are
+    exact (positions on a coarse grid), and ARPACK then stops with "starting vector
+    is zero". If ARPACK still fails, the dense eigenvalues decide up to
+    :data:`_DENSE_FALLBACK` columns.
+
     Examples
     --------
     >>> import scipy.sparse as sps
     >>> round(largest_singular(sps.csr_array(np.diag([3.0, 1.0, 2.0]))), 6)
     3.0
+
+    Raises
+    ------
+    FormationError
+        ARPACK failed on a matrix too large for the dense fallback.
     """
     if R.shape[0] == 0 or R.nnz == 0:
         return 0.0
     A = R.T.tocsr() @ R
-    if A.shape[0] <= 2:
-        return math.sqrt(max(float(np.linalg.eigvalsh(A.toarray())[-1]), 0.0))
-    lam = spla.eigsh(
-        A, k=1, which="LA", tol=1e-8, ncv=min(A.shape[0], 20), v0=np.ones(A.shape[0]), return_eigenvectors=False
-    )
+    N = A.shape[0]
+    if N <= 2:
+        return _dense_largest(A)
+    v0 = np.random.default_rng(RANDOM_SEED).standard_normal(N)
+    try:
+        lam = spla.eigsh(A, k=1, which="LA", tol=1e-8, ncv=min(N, 20), v0=v0, return_eigenvectors=False)
+    except spla.ArpackError as exc:  # also ArpackNoConvergence, its subclass
+        if N > _DENSE_FALLBACK:
+            raise FormationError(
+                f"the largest singular value of the rigidity matrix was not found (d n = {N}): {exc}"
+            ) from None
+        return _dense_largest(A)
     return math.sqrt(max(float(lam[0]), 0.0))
+
+
+#: Most columns for which a failed Lanczos run falls back to dense eigenvalues of
+#: ``R^T R`` (seconds at 4000, 128 MB; ARPACK is not known to fail there once the start
+#: vector is random, so this is a safety net).
+_DENSE_FALLBACK = 4000
+
+
+def _dense_largest(A: sp.csr_array) -> float:
+    return math.sqrt(max(float(np.linalg.eigvalsh(A.toarray())[-1]), 0.0))
