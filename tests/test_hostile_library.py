@@ -720,3 +720,21 @@ def test_contraction_of_a_vehicle_without_links_is_refused_cleanly():
     with pytest.raises(cr.FormationError, match="no links"):
         f.lose("solo", strategy="contraction")
     assert f.vehicles == ["solo"]
+
+
+def test_functional_forms_and_map_counts_refuse_what_is_no_formation_or_count():
+    f = cr.henneberg(8, dim=2, seed=4)
+    m = cr.robustness(f)
+    before = state(f)
+    for call in (
+        lambda: m.worst_vehicles("a"),
+        lambda: m.worst_vehicles(-1),
+        lambda: m.worst_links(2.5),
+        lambda: cr.robustness("f.json"),
+        lambda: cr.lose("f.json", 1),
+        lambda: cr.merge([f, 3]),
+    ):
+        with pytest.raises(cr.FormationError):
+            call()
+    assert len(m.worst_vehicles(3)) == 3 and m.worst_links(0) == []
+    assert state(f) == before

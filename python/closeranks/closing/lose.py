@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import FormationError, UnknownVehicleError
-from ..model import registry
+from ..model import registry, require_formation
 from ..model.kinds import PLAIN
 from .change import Change
 from .contraction import CONTRACTION, lose_contraction
@@ -81,6 +81,7 @@ def lose(
     >>> len(cr.lose(f, 4).added) == k - 3
     True
     """
+    require_formation(f, "the formation to lose from")
     contraction = strategy == CONTRACTION
     options = loss_options("shortest" if contraction else strategy, max_range, cost, at_positions, oracle)
     if not isinstance(one_by_one, (bool, np.bool_)):

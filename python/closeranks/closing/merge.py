@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import FormationError, RepairError
-from ..model import Formation, registry
+from ..model import Formation, registry, require_formation
 from .augment import ALL_PAIRS_UP_TO, first_radius
 from .change import Change, MergeResult
 from .directed import with_maintainers
@@ -59,11 +59,7 @@ def _formations(items: Any, what: str) -> list[Formation]:
     """``items`` as a list of formations, or a FormationError naming the first other."""
     if isinstance(items, (str, bytes)) or not isinstance(items, Iterable):
         raise FormationError(f"{what} must be a sequence of formations, got {items!r}")
-    out = list(items)
-    bad = next((g for g in out if not isinstance(g, Formation)), None)
-    if bad is not None:
-        raise FormationError(f"{what} must be formations, got a {type(bad).__name__}: {bad!r}")
-    return out
+    return [require_formation(g, what) for g in items]
 
 
 def _union(f: Formation, others: Sequence[Formation]) -> _Union:

@@ -25,6 +25,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import _core
+from ..errors import FormationError
+from ..model import require_formation
 from .options import loss_options
 from .strategies import candidate_costs
 
@@ -78,10 +80,11 @@ class RobustnessMap:
 
     def worst_vehicles(self, count: int = 10) -> list[VehicleLoss]:
         """Irreparable ones first (most missing), then by repair cost, then links."""
-        return sorted(self.vehicles.values(), key=lambda r: (-r.missing, -r.cost, -len(r.added)))[:count]
+        return sorted(self.vehicles.values(), key=lambda r: (-r.missing, -r.cost, -len(r.added)))[: _count(count)]
 
     def worst_links(self, count: int = 10) -> list[LinkLoss]:
-        return sorted(self.links.values(), key=lambda r: (-r.missing, -r.deficiency, -r.length))[:count]
+        """Irreparable ones first (most missing), then by deficiency, then length."""
+        return sorted(self.links.values(), key=lambda r: (-r.missing, -r.deficiency, -r.length))[: _count(count)]
 
     def summary(self) -> dict[str, Any]:
         """Summary statistics (JSON-ready)."""
@@ -164,6 +167,13 @@ def _flat(lists: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(flat), off
 
 
+def _count(count: object) -> int:
+    """How many entries to list: a non-negative integer, or a FormationError."""
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+        raise FormationError(f"count must be a non-negative integer, got {count!r}")
+    return int(count)
+
+
 def robustness(
     f: Formation,
     max_range: float | None = None,
@@ -182,7 +192,7 @@ def robustness(
     True
     """
     options = loss_options(strategy, max_range, cost, False, oracle)
-    f.require_rigid("a robustness map")
+    require_formation(f, "the formation of a robustness map").require_rigid("a robustness map")
     fw = f.framework
     slots = fw.vertices().astype(np.int64)
     cands, costs = [], []

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     import networkx as nx
 
 
-__all__ = ["Formation", "VehicleId"]
+__all__ = ["Formation", "VehicleId", "require_formation"]
 
 
 class Formation(FormationOperations):
@@ -270,3 +270,16 @@ class Formation(FormationOperations):
         check_json(self.meta, "meta")
         with bulk():
             write_document(path, self._document(encoded_members))
+
+
+def require_formation(value: object, what: str) -> Formation:
+    """``value`` if it is a :class:`Formation`, else a FormationError naming ``what``.
+
+    >>> require_formation(3, "the formation to lose from")
+    Traceback (most recent call last):
+    ...
+    closeranks.errors.FormationError: the formation to lose from must be a Formation, got a int: 3
+    """
+    if not isinstance(value, Formation):
+        raise FormationError(f"{what} must be a Formation, got a {type(value).__name__}: {value!r}")
+    return value
