@@ -396,22 +396,32 @@ def _candidate_rows(pn: np.ndarray, basis: np.ndarray, cand: np.ndarray) -> tupl
     return W, lengths
 
 
+def _residual(acc: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float]:
+    """``w`` less its projection on the orthonormal columns of ``acc``, and its norm."""
+    for _ in range(2):  # Gram-Schmidt twice: orthogonal to working precision
+        w = w - acc @ (acc.T @ w)
+    return w, float(np.linalg.norm(w))
+
+
 def _greedy_rows(
-    W: np.ndarray, lengths: np.ndarray, deficiency: int, rtol: float
+    W: np.ndarray,
+    lengths: np.ndarray,
+    deficiency: int,
+    rtol: float,
+    rows: list[int] | None = None,
+    basis: np.ndarray | None = None,
 ) -> tuple[list[int], list[int], list[float]]:
-    """Matroid greedy in the given order: accept a row farther than ``rtol`` from the
-    span of the accepted ones, until ``deficiency`` are accepted."""
+    """Matroid greedy in the given order (``rows``, default all of ``W``'s): accept a row
+    farther than ``rtol`` from the span of ``basis`` (orthonormal columns, default
+    none) and the accepted ones, until ``deficiency`` are accepted."""
     selected: list[int] = []
     refused: list[int] = []
     distances: list[float] = []
-    acc = np.zeros((W.shape[1], 0))
-    for i in range(W.shape[0]):
+    acc = np.zeros((W.shape[1], 0)) if basis is None else basis
+    for i in range(W.shape[0]) if rows is None else rows:
         if len(selected) >= deficiency:
             break
-        w = W[i]
-        for _ in range(2):  # Gram-Schmidt twice: orthogonal to working precision
-            w = w - acc @ (acc.T @ w)
-        dist = float(np.linalg.norm(w))
+        w, dist = _residual(acc, W[i])
         if lengths[i] > 0 and dist > rtol:
             acc = np.hstack([acc, (w / dist)[:, None]])
             selected.append(i)
@@ -426,23 +436,14 @@ def _extend(
 ) -> list[int]:
     """Those of ``others`` (in their order) that the test of :func:`_greedy_rows` accepts
     after every row of ``selected``, until ``deficiency`` rows are taken in all."""
-    acc = np.zeros((W.shape[1], 0))
-    taken: list[int] = []
-    chosen = set(selected)
-    for i in [*selected, *(j for j in others if j not in chosen)]:
-        if len(selected) + len(taken) >= deficiency and i not in chosen:
-            break
-        w = W[i]
-        for _ in range(2):  # Gram-Schmidt twice: orthogonal to working precision
-            w = w - acc @ (acc.T @ w)
-        dist = float(np.linalg.norm(w))
-        if i not in chosen and not (lengths[i] > 0 and dist > rtol):
-            continue
+    basis = np.zeros((W.shape[1], 0))
+    for i in selected:
+        w, dist = _residual(basis, W[i])
         if dist > 0:
-            acc = np.hstack([acc, (w / dist)[:, None]])
-        if i not in chosen:
-            taken.append(i)
-    return taken
+            basis = np.hstack([basis, (w / dist)[:, None]])
+    chosen = set(selected)
+    rest = [j for j in others if j not in chosen]
+    return _greedy_rows(W, lengths, deficiency - len(selected), rtol, rest, basis)[0]
 
 
 def _margin_after(loss: _Loss, selected: list[int]) -> MarginResult:
