@@ -6,8 +6,8 @@ the name the writer opens) in the target's own folder, flushed to disk, given th
 permissions ``open()`` would give, then renamed over the target. A failure at any point
 (an error, a full disk, Ctrl-C) removes the temporary folder, so the target is either
 the old file or the whole new one, never half of it. A target that is a device, a pipe
-or a socket (``-o /dev/null``) is written into directly: it holds no file to keep. Errors name the path asked for,
-never the temporary one.
+or a socket (``-o /dev/null``) is written into directly: it holds no file to keep.
+Errors name the path asked for, never the temporary one.
 
 Several files that belong together (the outputs of ``closeranks simulate``) are written
 through :func:`staged`: all of them are written first, then all renamed into place, so

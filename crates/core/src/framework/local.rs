@@ -11,11 +11,11 @@
 //! need not be found exactly: it is enough that v and its neighbours lie in one rigid
 //! component of G[W], for W the first vertices of a breadth-first search from v.
 //!
-//! In the geometric family of the benchmarks, 3 in 10 random losses are of degree 2
-//! (nothing to decide) and another 27 in 100 have such a piece within the first 16
-//! vertices of the search; for most of the rest the smallest rigid piece around the
-//! lost vertex is a fixed share of the formation (about 2%), and the whole pebble game
-//! decides.
+//! In the geometric family of the benchmarks, about 6 in 100 random losses are of
+//! degree 2 (nothing to decide) and another 32-38 in 100 have a rigid piece of at most
+//! 16 vertices (`benchmarks/loss_piece.py`); for most of the rest the smallest rigid
+//! piece around the lost vertex is a fixed share of the formation (about 7%), and the
+//! whole pebble game decides.
 
 use super::Framework;
 use crate::closing::{greedy, IndependenceOracle};
@@ -145,27 +145,22 @@ impl Framework {
         stop: &Interrupt,
     ) -> Result<Option<LocalDecision>> {
         let degree = self.graph.degree(v);
-        let isostatic = self
-            .pebble
-            .as_ref()
-            .is_some_and(|pg| pg.is_isostatic(self.rigid_rank()));
-        if !isostatic || !(3..BALL).contains(&degree) {
+        let Some(pg) = self.pebble.as_ref() else {
+            return Ok(None);
+        };
+        if !pg.is_isostatic(self.rigid_rank()) || !(3..BALL).contains(&degree) {
             return Ok(None);
         }
         let mut ball = Ball::around(self, v);
         // A free pebble this near (as after a loss next door) makes the whole game's
         // searches short, and keeps the three of the rigid motions near the losses.
-        if self
-            .pebble
-            .as_ref()
-            .is_some_and(|pg| pg.holds_free(&ball.slots))
-        {
+        if pg.holds_free(&ball.slots) {
             return Ok(None);
         }
         let mut game = ball.game()?;
-        // v is slot 0 of the ball, its neighbours 1..=degree.
+        // v is slot 0 of the ball, its neighbours 1..=degree (the piece is sorted).
         let piece = game.component_of(&ball, 0, 1)?;
-        if piece.get(..=degree) != Some(&(0..=degree as u32).collect::<Vec<u32>>()[..]) {
+        if !piece.iter().copied().take(degree + 1).eq(0..=degree as u32) {
             return Ok(None);
         }
         let nbrs = ball.without_center();

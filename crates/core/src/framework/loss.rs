@@ -227,7 +227,6 @@ impl Framework {
     /// Applies a piece's decision: `v` goes and its links come, each covered by a
     /// pebble from inside the piece; nothing changes when some are missing.
     fn lose_as_decided(&mut self, v: u32, decided: LocalDecision) -> Result<Loss> {
-        let neighbors = self.graph.neighbors(v).to_vec();
         let LocalDecision {
             added,
             deficiency,
@@ -236,13 +235,13 @@ impl Framework {
         } = decided;
         if missing > 0 {
             return Ok(Loss {
-                neighbors,
+                neighbors: self.graph.neighbors(v).to_vec(),
                 added: Vec::new(),
                 deficiency,
                 missing,
             });
         }
-        self.graph.remove_vertex(v)?;
+        let neighbors = self.graph.remove_vertex(v)?;
         let pg = self
             .pebble
             .as_mut()
